@@ -1,0 +1,66 @@
+"""Low-level file helpers shared by every package: atomic writes and the --force guard.
+
+Lives in ``calib`` because it is the lowest layer; nothing here knows about cameras.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from calib.errors import InputError
+
+
+def check_writable(path, force: bool = False) -> Path:
+    """Refuse to overwrite an existing ``path`` unless ``force``; return it as a Path."""
+    path = Path(path)
+    if path.exists() and not force:
+        raise InputError(f"{path}: already exists (use --force to overwrite)")
+    return path
+
+
+@contextmanager
+def atomic_path(path, force: bool = True):
+    """Yield a temporary path beside ``path``; on success rename it over ``path`` atomically."""
+    path = check_writable(path, force)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def write_text_atomic(path, text: str, force: bool = True) -> Path:
+    """Write ``text`` to ``path`` atomically."""
+    with atomic_path(path, force) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def write_json_atomic(path, obj, force: bool = True) -> Path:
+    """Write ``obj`` as indented JSON to ``path`` atomically."""
+    return write_text_atomic(path, json.dumps(obj, indent=2) + "\n", force)
+
+
+def write_image_atomic(path, image, force: bool = True) -> Path:
+    """Write an image (H, W[, 3]) uint8 with OpenCV (PNG/JPG by suffix) atomically. RGB input."""
+    import cv2
+    import numpy as np
+
+    img = np.asarray(image)
+    if img.ndim == 3 and img.shape[2] == 3:
+        img = img[:, :, ::-1]
+    elif img.ndim == 3 and img.shape[2] == 4:
+        img = img[:, :, [2, 1, 0, 3]]
+    with atomic_path(path, force) as tmp:
+        if not cv2.imwrite(str(tmp), np.ascontiguousarray(img)):
+            raise InputError(f"{path}: could not write the image")
+    return Path(path)

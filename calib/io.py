@@ -1,0 +1,155 @@
+"""calib.json: load, validate and save a rig of cameras.
+
+Schema (version 1; metres, world Z up, see :mod:`calib.camera` for conventions)::
+
+    {"version": 1, "units": "m", "world_up": [0, 0, 1],
+     "floor": {"normal": [0, 0, 1], "offset": 0.0},          # optional
+     "cameras": {"cam00": {"image_size": [W, H],
+                           "K": [[fx, s, cx], [0, fy, cy], [0, 0, 1]],
+                           "dist": [k1, k2, p1, p2, k3],         # optional, default zeros
+                           "R": [[...], [...], [...]],           # cam_from_world rotation
+                           "t": [x, y, z]}}}                     # cam_from_world translation
+
+A missing ``floor`` means "unknown": ``Rig.floor`` is None and callers may estimate
+it (``recon``) or assume z = 0.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import CalibError
+from calib.fileio import write_json_atomic
+from calib.plane import Plane
+
+REQUIRED = ("image_size", "K", "R", "t")
+
+
+@dataclass(frozen=True, eq=False)
+class Rig:
+    """A set of named cameras sharing one world frame, plus the floor if known.
+
+    Attributes:
+        cameras: name -> Camera, in file order.
+        floor: the floor plane, or None when calib.json does not give one.
+        up: (3,) float, world up (default +Z).
+    """
+
+    cameras: dict[str, Camera]
+    floor: Plane | None = None
+    up: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+
+    def __post_init__(self):
+        for name, cam in self.cameras.items():
+            if cam.name != name:
+                raise CalibError(f"camera {name!r}: its name field says {cam.name!r}")
+        up = np.asarray(self.up, float)
+        object.__setattr__(self, "up", up / np.linalg.norm(up))
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.cameras)
+
+    def __getitem__(self, name: str) -> Camera:
+        try:
+            return self.cameras[name]
+        except KeyError:
+            raise CalibError(f"camera {name!r} is not in the calibration (it has {', '.join(self.cameras)})") from None
+
+    def __len__(self) -> int:
+        return len(self.cameras)
+
+    def floor_or_default(self) -> Plane:
+        return self.floor if self.floor is not None else Plane(self.up, 0.0)
+
+    def subset(self, names) -> "Rig":
+        return Rig({n: self[n] for n in names}, self.floor, self.up)
+
+
+def _finite(value, where: str):
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise CalibError(f"{where} contains NaN or infinity")
+    return arr
+
+
+def camera_from_dict(name: str, d: dict, source: str = "calib.json") -> Camera:
+    """One camera entry -> Camera, with one-line errors naming the file, camera and field."""
+    if not isinstance(d, dict):
+        raise CalibError(f"{source}: camera {name!r} is not an object")
+    for key in REQUIRED:
+        if key not in d:
+            raise CalibError(f"{source}: camera {name!r} is missing the key {key!r}")
+    try:
+        fields = {k: _finite(d[k], f"{source}: camera {name!r} field {k!r}") for k in REQUIRED}
+        dist = _finite(d.get("dist", [0, 0, 0, 0, 0]), f"{source}: camera {name!r} field 'dist'")
+        size = fields["image_size"]
+        if size.shape != (2,) or np.any(size != np.round(size)):
+            raise CalibError(f"{source}: camera {name!r} field 'image_size' must be [W, H] integers")
+        return Camera(K=fields["K"], R=fields["R"], t=fields["t"], dist=dist,
+                      image_size=(int(size[0]), int(size[1])), name=name)
+    except CalibError as e:
+        msg = str(e)
+        raise CalibError(msg if msg.startswith(source) else f"{source}: {msg}") from None
+    except (TypeError, ValueError) as e:
+        raise CalibError(f"{source}: camera {name!r} has a malformed field ({e})") from None
+
+
+def camera_to_dict(cam: Camera) -> dict:
+    return {"image_size": list(cam.image_size), "K": cam.K.tolist(), "dist": cam.dist.tolist(),
+            "R": cam.R.tolist(), "t": cam.t.tolist()}
+
+
+def rig_from_dict(d: dict, source: str = "calib.json") -> Rig:
+    if not isinstance(d, dict) or "cameras" not in d:
+        raise CalibError(f"{source}: missing the key 'cameras'")
+    if d.get("version", 1) != 1:
+        raise CalibError(f"{source}: unsupported version {d.get('version')!r} (this tool reads version 1)")
+    if d.get("units", "m") != "m":
+        raise CalibError(f"{source}: units must be 'm', got {d.get('units')!r}")
+    cams = d["cameras"]
+    if not isinstance(cams, dict) or not cams:
+        raise CalibError(f"{source}: 'cameras' must be a non-empty object")
+    cameras = {str(n): camera_from_dict(str(n), c, source) for n, c in cams.items()}
+    floor = None
+    if d.get("floor") is not None:
+        f = d["floor"]
+        if not isinstance(f, dict) or "normal" not in f:
+            raise CalibError(f"{source}: 'floor' needs 'normal' and 'offset'")
+        try:
+            floor = Plane(_finite(f["normal"], f"{source}: floor normal"), float(f.get("offset", 0.0)))
+        except CalibError as e:
+            raise CalibError(f"{source}: {e}") from None
+    up = _finite(d.get("world_up", [0, 0, 1]), f"{source}: world_up")
+    return Rig(cameras, floor, up)
+
+
+def rig_to_dict(rig: Rig) -> dict:
+    d = {"version": 1, "units": "m", "world_up": [float(v) for v in rig.up]}
+    if rig.floor is not None:
+        d["floor"] = rig.floor.to_dict()
+    d["cameras"] = {n: camera_to_dict(c) for n, c in rig.cameras.items()}
+    return d
+
+
+def load_calib(path) -> Rig:
+    """Read and validate calib.json; every problem is a one-line :class:`CalibError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise CalibError(f"{path}: no such calibration file")
+    try:
+        d = json.loads(path.read_text(), parse_constant=lambda c: math.nan)
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise CalibError(f"{path}: not valid JSON ({e})") from None
+    return rig_from_dict(d, str(path))
+
+
+def save_calib(rig: Rig, path, force: bool = False) -> Path:
+    """Write ``rig`` to ``path`` atomically; refuses to overwrite without ``force``."""
+    return write_json_atomic(path, rig_to_dict(rig), force=force)

@@ -1,0 +1,103 @@
+"""Virtual cameras: the canonical shadow and canonical segmentation cameras (DESIGN.md).
+
+Both canonical planes are pinhole cameras that look at the body centre
+``O = g + (h / 2) up`` and frame a square of side ``s = pad * h`` metres on the plane
+through O facing them, rasterised at N x N:
+
+- the *canonical shadow* camera sits at the light L;
+- the *canonical segmentation* camera sits at the real camera's centre C (a pure
+  rotation of the real camera, so the real mask maps to it by a homography).
+
+Image axes: rows run down along -up_L (up projected on the plane), columns along
+``right = n x up_L`` with ``n = (O - eye) / |O - eye|`` the viewing direction (so the
+texture reads as the eye sees it, not mirrored).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import InputError
+
+DEFAULT_PAD = 1.3
+
+
+@dataclass(frozen=True, eq=False)
+class CanonicalFrame:
+    """Where the subject is, and how big the canonical texture is.
+
+    Attributes:
+        g: (3,) float, world: the subject's floor contact point.
+        h: subject height in metres (> 0).
+        up: (3,) float, world: unit up.
+        n: texture size N (pixels per side).
+        pad: texture side / height (>= 1 so limbs are not cut).
+    """
+
+    g: np.ndarray
+    h: float
+    n: int = 128
+    pad: float = DEFAULT_PAD
+    up: np.ndarray = np.array([0.0, 0.0, 1.0])
+
+    def __post_init__(self):
+        if not (np.isfinite(self.h) and self.h > 0):
+            raise InputError(f"canonical frame: height must be positive, got {self.h}")
+        object.__setattr__(self, "g", np.asarray(self.g, float).reshape(3))
+        up = np.asarray(self.up, float)
+        object.__setattr__(self, "up", up / np.linalg.norm(up))
+
+    @property
+    def center(self) -> np.ndarray:
+        """(3,) float, world: the body centre O = g + h/2 up."""
+        return self.g + 0.5 * self.h * self.up
+
+    @property
+    def side(self) -> float:
+        """s = pad * h: the texture's side in metres on the canonical plane."""
+        return self.pad * self.h
+
+    def camera(self, eye, name: str = "canonical") -> Camera:
+        """The canonical camera at ``eye`` (3,) world (the light L or a camera centre C)."""
+        eye = np.asarray(eye, float)
+        O = self.center
+        dist = np.linalg.norm(O - eye)
+        if dist < 1e-6:
+            raise InputError(f"{name}: the eye is at the subject's centre")
+        view = (O - eye) / dist
+        if abs(view @ self.up) > 0.999:
+            warnings.warn(f"{name}: the eye is almost straight above the subject; "
+                          "the texture's up axis falls back to a fixed world axis", stacklevel=2)
+        f = self.n * dist / self.side
+        c = (self.n - 1) / 2
+        K = [[f, 0, c], [0, f, c], [0, 0, 1]]
+        return Camera.look_at(eye, O, self.up, K=K, image_size=(self.n, self.n), name=name)
+
+    def gobo_corners(self, light, distance) -> np.ndarray:
+        """(4, 3) float, world: the canonical shadow's quad at ``distance`` metres from ``light``.
+
+        The quad faces the light and has side ``s * distance / |O - L|`` (similar
+        triangles), so it casts exactly the canonical shadow. Corners in texture order:
+        top-left, top-right, bottom-right, bottom-left (as the image's rows and columns).
+        """
+        cam = self.camera(light)
+        L = np.asarray(light, float)
+        half = 0.5 * self.side * distance / np.linalg.norm(self.center - L)
+        x, y, z = cam.R  # camera axes in world: right, down, forward
+        mid = L + distance * z
+        return np.stack([mid - half * x - half * y, mid + half * x - half * y,
+                         mid + half * x + half * y, mid - half * x + half * y])
+
+
+def canonical_homography(camera: Camera, frame: CanonicalFrame) -> np.ndarray:
+    """(3, 3) float: maps ideal (undistorted) pixels of ``camera`` to canonical-mask pixels.
+
+    The canonical segmentation camera shares ``camera``'s centre, so the map is the pure
+    rotation homography ``K_v R_v R^T K^-1``.
+    """
+    v = frame.camera(camera.center, name=f"{camera.name}/canonical")
+    return v.K @ v.R @ camera.R.T @ np.linalg.inv(camera.K)

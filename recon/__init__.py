@@ -1,0 +1,1 @@
+"""Meshes and masks from cameras: silhouette rasterisation, visual hulls, meshing, the subject's root."""

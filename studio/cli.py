@@ -1,0 +1,73 @@
+"""The ``studio`` command line: discovers commands, parses, runs, and reports bad input on one line."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from studio.cliargs import Command, add_config_arguments, config_from_namespace
+
+
+def discover_commands() -> list[Command]:
+    """Every ``COMMANDS`` list in the modules of :mod:`studio.commands`, in name order."""
+    import studio.commands as pkg
+
+    found: list[Command] = []
+    for mod in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"studio.commands.{mod.name}")
+        found.extend(getattr(module, "COMMANDS", []))
+    return found
+
+
+def build_parser(commands: list[Command]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="studio", description=(
+        "Cast shadows of filmed performers from their silhouettes, rendered with Blender Cycles."))
+    parser.add_argument("--traceback", action="store_true", help="show full tracebacks on errors")
+    groups: dict[tuple[str, ...], argparse._SubParsersAction] = {
+        (): parser.add_subparsers(dest="cmd0", metavar="COMMAND")}
+    parsers: dict[tuple[str, ...], argparse.ArgumentParser] = {(): parser}
+    for cmd in sorted(commands, key=lambda c: c.path):
+        for depth in range(1, len(cmd.path) + 1):
+            key = cmd.path[:depth]
+            if key in parsers:
+                continue
+            parent = key[:-1]
+            if parent not in groups:
+                groups[parent] = parsers[parent].add_subparsers(dest=f"cmd{depth - 1}", metavar="COMMAND")
+            is_leaf = depth == len(cmd.path)
+            parsers[key] = groups[parent].add_parser(key[-1], help=cmd.help if is_leaf else None,
+                                                     description=cmd.help if is_leaf else None)
+            if is_leaf:
+                add_config_arguments(parsers[key], cmd.config)
+                parsers[key].set_defaults(_command=cmd)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from calib.errors import InputError
+    from studio.console import get_console
+
+    parser = build_parser(discover_commands())
+    ns = parser.parse_args(argv)
+    cmd: Command | None = getattr(ns, "_command", None)
+    if cmd is None:
+        parser.print_help()
+        return 2
+    console = get_console()
+    try:
+        cmd.run(config_from_namespace(cmd.config, ns))
+    except InputError as e:
+        if ns.traceback:
+            raise
+        console.print(f"[red]error:[/red] {e}", soft_wrap=True)
+        return 1
+    except KeyboardInterrupt:
+        console.print("[red]interrupted[/red]")
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,80 @@
+"""Dataclass configs for CLI commands, turned into argparse parsers.
+
+Each field is declared with :func:`arg`; its type annotation decides the parser type
+(``bool`` fields become ``--flag`` / ``--no-flag``; ``list[...]`` fields take several values;
+``Literal[...]`` fields become choices).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import typing
+from dataclasses import MISSING, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+
+def arg(help: str, default: Any = MISSING, *, positional: bool = False, short: str | None = None,
+        default_factory: Any = MISSING):
+    """A config field with its help text; ``positional`` fields have no ``--`` prefix."""
+    meta = {"help": help, "positional": positional, "short": short}
+    if default_factory is not MISSING:
+        return field(default_factory=default_factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Command:
+    """One CLI command: its words (e.g. ``("calib", "import", "colmap")``), config and runner."""
+
+    path: tuple[str, ...]
+    config: type
+    run: Callable[[Any], Any]
+    help: str = ""
+
+
+def _base_type(tp):
+    origin = typing.get_origin(tp)
+    if origin is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _base_type(args[0])
+    return tp
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, config_cls: type) -> None:
+    """Add one argument per dataclass field of ``config_cls`` to ``parser``."""
+    hints = typing.get_type_hints(config_cls)
+    for f in dataclasses.fields(config_cls):
+        tp = _base_type(hints[f.name])
+        meta = f.metadata
+        has_default = f.default is not MISSING or f.default_factory is not MISSING
+        default = f.default if f.default is not MISSING else (
+            f.default_factory() if f.default_factory is not MISSING else None)
+        help_ = meta.get("help", "")
+        if has_default and default is not None and tp is not bool:
+            help_ += f" (default: {default})"
+        flag = f.name.replace("_", "-")
+        kwargs: dict[str, Any] = {"help": help_}
+        origin = typing.get_origin(tp)
+        if tp is bool:
+            kwargs.update(action=argparse.BooleanOptionalAction, default=default)
+        elif origin is list:
+            kwargs.update(nargs="+", type=_base_type(typing.get_args(tp)[0]), default=default)
+        elif origin is typing.Literal:
+            kwargs.update(choices=list(typing.get_args(tp)), default=default)
+        else:
+            kwargs.update(type=Path if tp is Path else tp, default=default)
+        if meta.get("positional"):
+            if has_default:
+                kwargs["nargs"] = "?"
+            parser.add_argument(f.name, **kwargs)
+        else:
+            names = [f"--{flag}"] + ([f"-{meta['short']}"] if meta.get("short") else [])
+            parser.add_argument(*names, dest=f.name, required=not has_default and tp is not bool, **kwargs)
+
+
+def config_from_namespace(config_cls: type, ns: argparse.Namespace):
+    """The config dataclass filled from parsed arguments."""
+    names = {f.name for f in dataclasses.fields(config_cls)}
+    return config_cls(**{k: v for k, v in vars(ns).items() if k in names})

@@ -1,0 +1,30 @@
+"""The one shared rich console, and progress bars that write to it."""
+
+from __future__ import annotations
+
+import functools
+
+
+@functools.lru_cache(maxsize=1)
+def get_console():
+    """The shared :class:`rich.console.Console` (stderr, so stdout stays clean for data)."""
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+def info(message: str) -> None:
+    """Print one informational line (e.g. "voxel size 1.2 cm, chosen from ...")."""
+    get_console().print(message)
+
+
+def warn(message: str) -> None:
+    get_console().print(f"[yellow]warning:[/yellow] {message}")
+
+
+def progress(iterable, total: int | None = None, description: str = "working"):
+    """Iterate with a rich progress bar on the shared console."""
+    from rich.progress import track
+
+    return track(iterable, total=total, description=description, console=get_console(),
+                 transient=False)
