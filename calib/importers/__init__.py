@@ -1,0 +1,1 @@
+"""Importers that turn other calibration formats into a calib.Rig."""

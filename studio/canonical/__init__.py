@@ -1,0 +1,1 @@
+"""The canonical representation and the CNN: canonicalisation, illumination channel, model, training, evaluation."""

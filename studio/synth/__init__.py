@@ -1,0 +1,1 @@
+"""Synthetic data: characters (glTF, MakeHuman), motions, studio sequences and training datasets."""
