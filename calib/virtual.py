@@ -16,7 +16,7 @@ texture reads as the eye sees it, not mirrored).
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,7 +42,7 @@ class CanonicalFrame:
     h: float
     n: int = 128
     pad: float = DEFAULT_PAD
-    up: np.ndarray = np.array([0.0, 0.0, 1.0])
+    up: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
 
     def __post_init__(self):
         if not (np.isfinite(self.h) and self.h > 0):

@@ -1,9 +1,10 @@
 """Exact, vectorised silhouette rasterisation of a triangle mesh in any camera.
 
 A pixel is covered when its centre lies inside (or on the edge of) a projected
-triangle. Triangles are binned by bounding-box size and tested against their box's
-pixel centres in bulk with numpy, which avoids the overlap cancellation of a single
-``cv2.fillPoly`` call and is faster than one ``cv2.fillConvexPoly`` per triangle.
+triangle. Every triangle is cut into the pixel rows it spans; each (triangle, row)
+pair gives one span of covered columns, and the spans are accumulated as +1/-1 marks
+and a cumulative sum per row. Overlaps add up instead of cancelling (the trap of a
+single ``cv2.fillPoly`` call), and the cost grows with rows, not pixels.
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ import numpy as np
 
 from calib.camera import Camera
 
-_CANDIDATE_BUDGET = 2_000_000
+_ROW_BUDGET = 1_000_000  # (triangle, row) pairs processed at once
+_EPS = 1e-9
 
 
 def project_triangles(vertices, faces, camera: Camera, near: float = 1e-3) -> np.ndarray:
@@ -30,47 +32,55 @@ def project_triangles(vertices, faces, camera: Camera, near: float = 1e-3) -> np
 def rasterize_triangles(tris, image_size) -> np.ndarray:
     """(F, 3, 2) pixel triangles -> (H, W) bool coverage at pixel centres."""
     w, h = image_size
-    mask = np.zeros(h * w, dtype=bool)
     tris = np.asarray(tris, float).reshape(-1, 3, 2)
-    lo = np.ceil(tris.min(axis=1) - 1e-9)
-    hi = np.floor(tris.max(axis=1) + 1e-9)
-    lo = np.maximum(lo, 0)
-    hi = np.minimum(hi, [w - 1, h - 1])
-    ext = hi - lo + 1
-    keep = np.all(ext >= 1, axis=1)
-    tris, lo, ext = tris[keep], lo[keep].astype(np.int64), ext[keep].astype(np.int64)
-    if len(tris) == 0:
-        return mask.reshape(h, w)
-    side = np.maximum(ext[:, 0], ext[:, 1])
-    bins = np.maximum(0, np.ceil(np.log2(side)).astype(int))
-    for b in np.unique(bins):
-        k = 1 << int(b)
-        idx = np.flatnonzero(bins == b)
-        step = max(1, _CANDIDATE_BUDGET // (k * k))
-        for s in range(0, len(idx), step):
-            _fill_bin(mask, tris[idx[s:s + step]], lo[idx[s:s + step]], k, w, h)
-    return mask.reshape(h, w)
+    x, y = tris[..., 0], tris[..., 1]
+    area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (y[:, 1] - y[:, 0]) * (x[:, 2] - x[:, 0])
+    ok = np.all(np.isfinite(tris.reshape(-1, 6)), axis=1) & (np.abs(area) > 1e-12)
+    y0 = np.maximum(np.ceil(y.min(axis=1) - _EPS), 0)
+    y1 = np.minimum(np.floor(y.max(axis=1) + _EPS), h - 1)
+    ok &= (y1 >= y0) & (x.max(axis=1) >= -_EPS) & (x.min(axis=1) <= w - 1 + _EPS)
+    x, y = x[ok], y[ok]
+    y0, y1 = y0[ok].astype(np.int64), y1[ok].astype(np.int64)
+    acc = np.zeros(h * (w + 1), np.int64)
+    counts = y1 - y0 + 1
+    ends = np.cumsum(counts)
+    start = 0
+    while start < len(counts):
+        base = ends[start] - counts[start]
+        stop = max(start + 1, int(np.searchsorted(ends, base + _ROW_BUDGET, side="right")))
+        _add_spans(acc, x[start:stop], y[start:stop], y0[start:stop], counts[start:stop], w, h)
+        start = stop
+    return np.cumsum(acc.reshape(h, w + 1), axis=1)[:, :w] > 0
 
 
-def _fill_bin(mask, tris, lo, k, w, h):
-    """Test a k x k grid of pixel centres from each triangle's box corner; set the covered ones."""
-    g = np.arange(k)
-    gx, gy = np.meshgrid(g, g)
-    px = lo[:, None, 0] + gx.ravel()[None]  # (T, k*k)
-    py = lo[:, None, 1] + gy.ravel()[None]
-    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+def _add_spans(acc, x, y, y0, counts, w, h):
+    """Mark the covered column span of every (triangle, row) pair: +1 at its start, -1 after its end.
 
-    def edge(p, q):
-        return ((q[:, 0] - p[:, 0])[:, None] * (py - p[:, 1, None])
-                - (q[:, 1] - p[:, 1])[:, None] * (px - p[:, 0, None]))
-
-    e0, e1, e2 = edge(a, b), edge(b, c), edge(c, a)
-    eps = 1e-9
-    inside = (((e0 >= -eps) & (e1 >= -eps) & (e2 >= -eps)) | ((e0 <= eps) & (e1 <= eps) & (e2 <= eps)))
-    area = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    inside &= (np.abs(area) > 1e-12)[:, None]
-    inside &= (px < w) & (py < h)
-    mask[(py[inside] * w + px[inside])] = True
+    ``x``, ``y``: (T, 3) vertex pixel coordinates; ``y0``: (T,) first row; ``counts``: (T,) rows.
+    """
+    tri = np.repeat(np.arange(len(counts)), counts)
+    row = np.arange(len(tri)) - np.repeat(np.cumsum(counts) - counts, counts) + y0[tri]
+    X, Y, r = x[tri], y[tri], row.astype(float)
+    lo = np.full(len(tri), np.inf)
+    hi = np.full(len(tri), -np.inf)
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        py, qy, px, qx = Y[:, i], Y[:, j], X[:, i], X[:, j]
+        dy = qy - py
+        crosses = ((r - py) * (r - qy) <= _EPS) & (np.abs(dy) > 1e-12)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xi = px + (r - py) * (qx - px) / dy
+        lo = np.where(crosses, np.minimum(lo, xi), lo)
+        hi = np.where(crosses, np.maximum(hi, xi), hi)
+        on_row = np.abs(r - py) <= _EPS  # a vertex on the row: horizontal edges and apexes
+        lo = np.where(on_row, np.minimum(lo, px), lo)
+        hi = np.where(on_row, np.maximum(hi, px), hi)
+    c0 = np.maximum(np.ceil(lo - _EPS), 0).astype(np.int64)
+    c1 = np.minimum(np.floor(hi + _EPS), w - 1).astype(np.int64)
+    good = c1 >= c0
+    row, c0, c1 = row[good], c0[good], c1[good]
+    n = h * (w + 1)
+    acc += np.bincount(row * (w + 1) + c0, minlength=n)
+    acc -= np.bincount(row * (w + 1) + c1 + 1, minlength=n)
 
 
 def rasterize_silhouette(vertices, faces, camera: Camera) -> np.ndarray:

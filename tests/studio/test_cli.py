@@ -61,3 +61,17 @@ def test_invalid_choice_is_rejected(monkeypatch, tmp_path):
 def test_real_commands_build_a_parser():
     parser = cli.build_parser(cli.discover_commands())
     assert parser.prog == "studio"
+
+
+@dataclass
+class _OptionalConfig:
+    cameras: Path | None = arg("calib.json", default=None)
+
+
+def test_optional_path_field(monkeypatch, tmp_path):
+    seen = {}
+    cmds = [Command(("opt",), _OptionalConfig, lambda c: seen.update(c=c))]
+    monkeypatch.setattr(cli, "discover_commands", lambda: cmds)
+    assert cli.main(["opt", "--cameras", str(tmp_path / "c.json")]) == 0
+    assert seen["c"].cameras == tmp_path / "c.json"
+    assert cli.main(["opt"]) == 0 and seen["c"].cameras is None

@@ -1,0 +1,39 @@
+"""open3d's ``VoxelGrid.carve_silhouette`` on our grid: the reference the benchmark compares against.
+
+open3d keeps a voxel when any of its 8 corners lands on a mask pixel (bilinear value > 0)
+in every camera, and ignores lens distortion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from calib.camera import Camera
+from recon.grid import Grid
+
+
+def open3d_carve(cameras: list[Camera], masks, grid: Grid, keep_outside: bool = True) -> np.ndarray:
+    """Carve with open3d: cameras + (H, W) bool masks -> (nx, ny, nz) bool occupancy on ``grid``."""
+    import open3d as o3d
+
+    vs = grid.voxel_size
+    ext = np.asarray(grid.dims) * vs
+    vg = o3d.geometry.VoxelGrid.create_dense(grid.origin, [1.0, 1.0, 1.0], vs, *ext)
+    for cam, m in zip(cameras, masks):
+        params = o3d.camera.PinholeCameraParameters()
+        K = cam.K
+        params.intrinsic = o3d.camera.PinholeCameraIntrinsic(cam.width, cam.height, K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+        params.extrinsic = cam.cam_from_world
+        vg.carve_silhouette(o3d.geometry.Image(np.asarray(m, np.float32)), params, keep_voxels_outside_image=keep_outside)
+    occ = np.zeros(grid.dims, bool)
+    idx = np.array([v.grid_index for v in vg.get_voxels()], int).reshape(-1, 3)
+    if len(idx):
+        occ[idx[:, 0], idx[:, 1], idx[:, 2]] = True
+    return occ
+
+
+def occupancy_iou(a, b) -> float:
+    """IoU of two (nx, ny, nz) bool voxel sets (1.0 when both are empty)."""
+    inter = np.logical_and(a, b).sum()
+    union = np.logical_or(a, b).sum()
+    return 1.0 if union == 0 else float(inter / union)

@@ -1,0 +1,45 @@
+"""Turn a distorted camera and its mask into an equivalent ideal pinhole camera and mask, once.
+
+The ideal camera keeps the focal lengths and rotation; its canvas is grown (and its
+principal point shifted) so that every pixel of the distorted image lands on it.
+Canvas pixels that come from outside the real image get the outside policy's value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from calib.camera import Camera
+
+MAX_GROWTH = 2.0
+
+
+def ideal_view(camera: Camera, mask, outside_value: bool = True) -> tuple[Camera, np.ndarray]:
+    """(camera, (H, W) bool mask) -> (pinhole camera, (H', W') bool mask) that carve the same space."""
+    mask = np.asarray(mask, bool)
+    if not camera.has_distortion:
+        return camera, mask
+    import cv2
+
+    w, h = camera.image_size
+    s = np.linspace(0, 1, 64)
+    border = np.concatenate([np.c_[s * (w - 1), np.zeros_like(s)], np.c_[s * (w - 1), np.full_like(s, h - 1)],
+                             np.c_[np.zeros_like(s), s * (h - 1)], np.c_[np.full_like(s, w - 1), s * (h - 1)]])
+    ideal = camera.undistort_pixels(border)
+    lo = np.floor(ideal.min(0)) - 1
+    hi = np.ceil(ideal.max(0)) + 1
+    lo = np.maximum(lo, [-(MAX_GROWTH - 1) / 2 * w, -(MAX_GROWTH - 1) / 2 * h])
+    hi = np.minimum(hi, [(MAX_GROWTH + 1) / 2 * w, (MAX_GROWTH + 1) / 2 * h])
+    K = camera.K.copy()
+    K[0, 2] -= lo[0]
+    K[1, 2] -= lo[1]
+    size = (int(hi[0] - lo[0]), int(hi[1] - lo[1]))
+    pinhole = Camera(K=K, R=camera.R, t=camera.t, image_size=size, dist=np.zeros(5), name=camera.name)
+    # for each ideal canvas pixel, where it lies in the distorted image
+    uu, vv = np.meshgrid(np.arange(size[0], dtype=float), np.arange(size[1], dtype=float))
+    xy = (np.c_[uu.ravel(), vv.ravel(), np.ones(uu.size)] @ np.linalg.inv(K).T)[:, :2]
+    src = camera._apply_K(camera.distort_normalized(xy)).astype(np.float32)
+    mx, my = src[:, 0].reshape(uu.shape), src[:, 1].reshape(uu.shape)
+    out = cv2.remap(mask.astype(np.uint8), mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
+                    borderValue=2)
+    return pinhole, np.where(out == 2, outside_value, out > 0)

@@ -1,0 +1,110 @@
+"""Mask and soft-map metrics: RMSE, IoU, Dice (pure numpy, shared by every package).
+
+Conventions:
+- A *prediction* is a soft map in [0, 1] (or a bool mask); a *reference* is a bool mask
+  (nonzero = occupied). Both have the same shape ``(..., H, W)``; leading axes are a
+  batch, and every function returns one value per batch item (a float for a single map).
+- IoU and Dice threshold the prediction first (``pred >= threshold``). The paper's
+  "95% / 99%" variants are thresholds 0.95 and 0.99.
+- Two empty masks agree perfectly: IoU = Dice = 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PAPER_THRESHOLDS = (0.5, 0.95, 0.99)
+
+
+def _pair(pred, ref):
+    p = np.asarray(pred)
+    r = np.asarray(ref)
+    if p.shape != r.shape:
+        raise ValueError(f"prediction shape {p.shape} differs from reference shape {r.shape}")
+    if p.ndim < 2:
+        raise ValueError(f"masks need at least two axes (H, W), got shape {p.shape}")
+    return p, r
+
+
+def _scalar(x):
+    return float(x) if np.ndim(x) == 0 else x
+
+
+def binarize(pred, threshold: float = 0.5) -> np.ndarray:
+    """(..., H, W) soft map or bool -> bool mask ``pred >= threshold`` (bool input passes through)."""
+    p = np.asarray(pred)
+    return p if p.dtype == bool else p >= threshold
+
+
+def rmse(pred, ref) -> float | np.ndarray:
+    """(..., H, W) soft prediction in [0, 1] vs (..., H, W) reference -> root mean square error per map."""
+    p, r = _pair(pred, ref)
+    d = p.astype(np.float64) - (r != 0)
+    return _scalar(np.sqrt(np.mean(d * d, axis=(-2, -1))))
+
+
+def _counts(pred, ref, threshold):
+    p, r = _pair(pred, ref)
+    pb = binarize(p, threshold)
+    rb = r != 0
+    inter = np.sum(pb & rb, axis=(-2, -1), dtype=np.int64)
+    sp = np.sum(pb, axis=(-2, -1), dtype=np.int64)
+    sr = np.sum(rb, axis=(-2, -1), dtype=np.int64)
+    return inter, sp, sr
+
+
+def iou(pred, ref, threshold: float = 0.5) -> float | np.ndarray:
+    """Intersection over union of ``pred >= threshold`` and ``ref`` (per map, 1 if both are empty)."""
+    inter, sp, sr = _counts(pred, ref, threshold)
+    union = sp + sr - inter
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(union > 0, inter / np.maximum(union, 1), 1.0)
+    return _scalar(out)
+
+
+def dice(pred, ref, threshold: float = 0.5) -> float | np.ndarray:
+    """Dice coefficient 2|P∩R| / (|P| + |R|) of ``pred >= threshold`` and ``ref`` (1 if both are empty)."""
+    inter, sp, sr = _counts(pred, ref, threshold)
+    total = sp + sr
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(total > 0, 2 * inter / np.maximum(total, 1), 1.0)
+    return _scalar(out)
+
+
+def mask_scores(pred, ref, thresholds=PAPER_THRESHOLDS) -> dict[str, float | np.ndarray]:
+    """All canonical-space scores at once: ``{"rmse", "iou@0.5", "dice@0.5", "iou@0.95", ...}``."""
+    out = {"rmse": rmse(pred, ref)}
+    for t in thresholds:
+        out[f"iou@{t:g}"] = iou(pred, ref, t)
+        out[f"dice@{t:g}"] = dice(pred, ref, t)
+    return out
+
+
+def summarize(values) -> dict[str, float]:
+    """(K,) per-item values -> ``{"mean", "std", "median", "n"}`` (NaNs ignored)."""
+    v = np.asarray(values, np.float64).ravel()
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return {"mean": float("nan"), "std": float("nan"), "median": float("nan"), "n": 0}
+    return {"mean": float(v.mean()), "std": float(v.std()), "median": float(np.median(v)), "n": int(v.size)}
+
+
+def binned_mean(values, keys, edges) -> dict[str, np.ndarray]:
+    """Mean and std of ``values`` (K,) per bin of ``keys`` (K,) with bin ``edges`` (B+1,).
+
+    Returns ``{"edges", "mean", "std", "count"}``; empty bins get NaN.
+    """
+    v = np.asarray(values, np.float64).ravel()
+    k = np.asarray(keys, np.float64).ravel()
+    edges = np.asarray(edges, np.float64)
+    idx = np.clip(np.digitize(k, edges) - 1, 0, len(edges) - 2)
+    nb = len(edges) - 1
+    mean = np.full(nb, np.nan)
+    std = np.full(nb, np.nan)
+    count = np.zeros(nb, np.int64)
+    for b in range(nb):
+        sel = v[(idx == b) & np.isfinite(v)]
+        count[b] = sel.size
+        if sel.size:
+            mean[b], std[b] = sel.mean(), sel.std()
+    return {"edges": edges, "mean": mean, "std": std, "count": count}

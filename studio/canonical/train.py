@@ -1,0 +1,182 @@
+"""Training the canonical shadow CNN: L1 loss, Adam, 10% validation, early stopping, resume.
+
+Every epoch writes ``<out>`` (the best weights so far, small, for shipping) and
+``<out stem>.last.pt`` (weights, optimizer, history: what ``--resume`` continues from).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from calib.errors import InputError
+from studio.canonical.checkpoint import read_checkpoint, save_checkpoint
+from studio.canonical.model import ModelConfig, build_model
+
+
+@dataclass
+class TrainSettings:
+    """Optimisation settings (the architecture is a :class:`ModelConfig`)."""
+
+    epochs: int = 60
+    batch_size: int = 16
+    lr: float = 1e-4
+    patience: int = 5
+    min_rel_improvement: float = 0.01
+    val_fraction: float = 0.1
+    max_train: int = 0          # use at most this many training entries (0 = all)
+    max_steps: int = 0          # stop after this many optimiser steps in total (0 = no limit)
+    flip: bool = True
+    seed: int = 0
+    device: str = "cpu"
+    threads: int = 2
+
+
+@dataclass
+class TrainState:
+    epoch: int = 0
+    step: int = 0
+    best_val: float = math.inf
+    best_epoch: int = -1
+    bad_epochs: int = 0
+    history: list = field(default_factory=list)
+
+
+def last_path(out) -> Path:
+    out = Path(out)
+    return out.with_name(out.stem + ".last.pt")
+
+
+def split_validation(n: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(train indices, validation indices) of ``n`` entries, a seeded ``fraction`` for validation."""
+    perm = np.random.default_rng(seed).permutation(n)
+    k = max(1, int(round(n * fraction))) if n > 1 else 0
+    return np.sort(perm[k:]), np.sort(perm[:k])
+
+
+def _torch_setup(s: TrainSettings):
+    import torch
+
+    torch.set_num_threads(max(1, s.threads))
+    if s.device.startswith("cuda") and not torch.cuda.is_available():
+        raise InputError("--device cuda: no CUDA GPU is available here (torch.cuda.is_available() is False)")
+    torch.manual_seed(s.seed)
+    return torch
+
+
+def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str) -> float:
+    """Mean L1 loss of ``model`` over entries ``idx`` of ``split`` (no gradients)."""
+    import torch
+
+    from studio.canonical.inputs import batch_inputs
+
+    model.eval()
+    total, count = 0.0, 0
+    with torch.no_grad():
+        for s in range(0, len(idx), batch_size):
+            x, y = batch_inputs(split, idx[s:s + batch_size], variant)
+            pred = model(torch.from_numpy(x).to(device))
+            total += float(torch.abs(pred - torch.from_numpy(y).to(device)).mean()) * len(x)
+            count += len(x)
+    return total / max(count, 1)
+
+
+def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
+    from studio.console import info
+
+    blob = read_checkpoint(path)
+    if blob["config"] != cfg:
+        from studio.canonical.checkpoint import describe_difference
+
+        raise InputError(f"{path}: cannot resume, the checkpoint's architecture differs "
+                         f"({describe_difference(blob['config'], cfg)})")
+    model.load_state_dict(blob["state_dict"])
+    tr = blob["train"]
+    if "optimizer" in tr:
+        opt.load_state_dict(tr["optimizer"])
+    state = TrainState(**tr["state"])
+    info(f"resuming from {path}: epoch {state.epoch}, step {state.step}, best val {state.best_val:.4f}")
+    return state
+
+
+def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = False) -> TrainState:
+    """Train on ``data_root``'s train split (10% held for validation); checkpoints at ``out``."""
+    from studio.console import info
+    from studio.synth.dataset import load_split
+
+    torch = _torch_setup(s)
+    split = load_split(data_root, "train")
+    if split.n != cfg.n:
+        raise InputError(f"{data_root}: dataset is N = {split.n} but the model is N = {cfg.n}")
+    tr_idx, va_idx = split_validation(len(split), s.val_fraction, s.seed)
+    if s.max_train:
+        tr_idx = tr_idx[: s.max_train]
+    model = build_model(cfg).to(s.device)
+    opt = torch.optim.Adam(model.parameters(), lr=s.lr)
+    state = TrainState()
+    if resume and last_path(out).exists():
+        state = _resume(last_path(out), model, opt, cfg, s)
+    info(f"training on {len(tr_idx)} entries, validating on {len(va_idx)} "
+         f"({sum(p.numel() for p in model.parameters()):,} parameters, device {s.device})")
+    meta = {"data": str(data_root), "settings": asdict(s)}
+    while state.epoch < s.epochs and state.bad_epochs < s.patience:
+        if s.max_steps and state.step >= s.max_steps:
+            break
+        t0 = time.perf_counter()
+        train_loss = _run_epoch(model, opt, split, tr_idx, cfg, s, state)
+        val = evaluate_loss(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device)
+        _update_state(state, val, train_loss, time.perf_counter() - t0, s.min_rel_improvement)
+        if state.best_epoch == state.epoch:
+            save_checkpoint(out, model, cfg, meta={**meta, "epoch": state.epoch, "val_l1": val,
+                                                   "history": state.history})
+        state.epoch += 1
+        save_checkpoint(last_path(out), model, cfg, meta=meta,
+                        train_state={"state": asdict(state), "optimizer": opt.state_dict()})
+        h = state.history[-1]
+        info(f"epoch {h['epoch']}: train L1 {h['train_l1']:.4f}, val L1 {h['val_l1']:.4f} "
+             f"(best {state.best_val:.4f} at epoch {state.best_epoch}), {h['seconds']:.0f} s")
+    if state.bad_epochs >= s.patience:
+        info(f"early stop: no {s.min_rel_improvement:.0%} improvement for {s.patience} epochs")
+    return state
+
+
+def _update_state(state: TrainState, val: float, train_loss: float, seconds: float,
+                  min_rel: float) -> None:
+    """Record an epoch; early-stopping bookkeeping (improvement = relative drop >= min_rel)."""
+    state.history.append({"epoch": state.epoch, "step": state.step, "train_l1": train_loss,
+                          "val_l1": val, "seconds": seconds})
+    improved = not math.isfinite(state.best_val) or val < state.best_val * (1 - min_rel)
+    if val < state.best_val:
+        state.best_val, state.best_epoch = val, state.epoch
+    state.bad_epochs = 0 if improved else state.bad_epochs + 1
+
+
+def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, state: TrainState) -> float:
+    """One pass over ``tr_idx`` in a seeded random order; returns the mean training L1."""
+    import torch
+
+    from studio.canonical.inputs import batch_inputs
+    from studio.console import progress
+
+    rng = np.random.default_rng([s.seed, state.epoch])
+    order = rng.permutation(tr_idx)
+    batches = [np.sort(order[i:i + s.batch_size]) for i in range(0, len(order), s.batch_size)]
+    if s.max_steps:
+        batches = batches[: max(0, s.max_steps - state.step)]
+    model.train()
+    total = 0.0
+    for b in progress(batches, total=len(batches), description=f"epoch {state.epoch}"):
+        flip = rng.random(len(b)) < 0.5 if s.flip else None
+        x, y = batch_inputs(split, b, cfg.illumination, flip)
+        pred = model(torch.from_numpy(x).to(s.device))
+        loss = torch.abs(pred - torch.from_numpy(y).to(s.device)).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        state.step += 1
+        total += float(loss) * len(b)
+    return total / max(sum(len(b) for b in batches), 1)

@@ -1,0 +1,42 @@
+"""Build a :class:`~studio.synth.character.Character` from a command-line name.
+
+Names: a shipped glTF character (``CesiumMan``, ``RobotExpressive``), a path to a
+.glb/.gltf file, or ``makehuman:<body_id>`` (the MakeHuman CC0 body posed by a BVH motion).
+"""
+
+from __future__ import annotations
+
+from calib.errors import InputError
+
+MAKEHUMAN_PREFIX = "makehuman:"
+
+
+def character_choices() -> list[str]:
+    """The names ``make_character`` accepts, for help texts and errors."""
+    from studio.synth.gltf import GLTF_ASSETS
+
+    return [*GLTF_ASSETS, f"{MAKEHUMAN_PREFIX}<body_id>", "<file>.glb"]
+
+
+def _makehuman(body_id: str, motion: str | None):
+    try:
+        from studio.synth.makehuman import MakeHumanCharacter, body_ids, body_params, motion_names
+    except ImportError:
+        raise InputError("MakeHuman characters are not available in this build "
+                         "(studio.synth.makehuman lacks MakeHumanCharacter)") from None
+    if body_id not in body_ids():
+        raise InputError(f"makehuman: no body {body_id!r} (it has {', '.join(body_ids())})")
+    motions = motion_names()
+    motion = motion or motions[0]
+    if motion not in motions:
+        raise InputError(f"makehuman: no motion {motion!r} (it has {', '.join(motions)})")
+    return MakeHumanCharacter(body_params(body_id), motion)
+
+
+def make_character(name: str, motion: str | None = None):
+    """The character called ``name`` playing ``motion`` (None: its default motion)."""
+    if name.lower().startswith(MAKEHUMAN_PREFIX):
+        return _makehuman(name[len(MAKEHUMAN_PREFIX):], motion)
+    from studio.synth.gltf import GltfCharacter
+
+    return GltfCharacter(name, motion)

@@ -1,0 +1,302 @@
+"""Training data for the canonical CNN: ``studio synth dataset OUT --n N``.
+
+Each entry is one posed body seen by one camera under one point light (paper App. C):
+camera and light at a horizontal radius of 2-5 m from the hip and a height of
+1.75-3.5 m, shadow directions theta stratified over 0-180 deg, samples whose
+canonical mask or shadow is cut off dropped. g and h come from the image mask (as at
+run time, :func:`studio.canonical.canonicalize.estimate_subject`) and the target is
+the true mesh's canonical shadow on *that* frame.
+
+Layout of OUT::
+
+    OUT/dataset.json          config, bodies and motions per split, counts
+    OUT/train/shard_00000.npz ...   OUT/test/shard_00000.npz ...
+
+A shard holds K entries; masks are packed bits (``np.packbits`` along the last axis):
+``canon`` (K, N, N/8), ``shadow`` (K, N, N/8), ``illum`` (K, N, N/8) (the "light"
+channel), ``image`` (K, H, ceil(W/8)); and per entry ``light`` (3,), ``K`` (3, 3),
+``R`` (3, 3), ``t`` (3,), ``dist`` (5,), ``g``/``g_true`` (3,), ``h``/``h_true``,
+``longitude``, ``theta``, ``light_elevation``, ``camera_elevation``,
+``light_distance``, ``camera_distance``, ``body``, ``motion`` (indices into the
+split's lists in dataset.json) and ``frame``. Shard i of a split is generated from
+its own seed (SeedSequence(seed, split, i)), so shards are reproducible one by one
+and an interrupted run resumes at the first missing shard.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import InputError
+from calib.fileio import atomic_path, write_json_atomic
+from calib.virtual import CanonicalFrame
+from recon.raster import rasterize_silhouette
+
+DATASET_VERSION = 1
+SPLIT_CODES = {"train": 0, "test": 1}
+
+
+class PosedCharacter(Protocol):
+    faces: np.ndarray
+    n_frames: int
+
+    def pose(self, frame: float, rng: np.random.Generator) -> np.ndarray:
+        """(V, 3) float, world vertices at a (fractional) ``frame`` with a small random perturbation."""
+        ...
+
+
+class CharacterSource(Protocol):
+    """Where bodies and motions come from (MakeHuman for the real data, stand-ins in tests)."""
+
+    def body_ids(self) -> list[str]: ...
+
+    def motion_names(self) -> list[str]: ...
+
+    def character(self, body_id: str, motion: str) -> PosedCharacter: ...
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """How a dataset is sampled (stored in dataset.json)."""
+
+    n: int = 128
+    pad: float = 1.3
+    image_size: tuple[int, int] = (320, 240)
+    radius: tuple[float, float] = (2.0, 5.0)
+    height: tuple[float, float] = (1.75, 3.5)
+    margin: tuple[float, float] = (1.1, 1.8)
+    distortion_fraction: float = 0.5
+    poses_per_character: int = 8
+    views_per_pose: int = 4
+    shard_size: int = 512
+    seed: int = 0
+    test_bodies: tuple[str, ...] = ()
+    test_motions: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+# ----- one entry ---------------------------------------------------------------------
+def _ring_point(rng, center, radius, height, azimuth):
+    r = rng.uniform(*radius)
+    return np.array([center[0] + r * np.cos(azimuth), center[1] + r * np.sin(azimuth), rng.uniform(*height)])
+
+
+def sample_camera(rng, verts, hip, cfg: DatasetConfig, azimuth: float) -> Camera:
+    """A camera on the App. C ring at ``azimuth`` looking at the hip, zoomed so the body fits.
+
+    ``verts`` (V, 3) world; the field of view is chosen so the projected body spans
+    1/margin of the image, with random radial distortion on a fraction of cameras.
+    """
+    C = _ring_point(rng, hip, cfg.radius, cfg.height, azimuth)
+    target = hip + rng.normal(0, 0.05, 3)
+    w, h = cfg.image_size
+    probe = Camera.look_at(C, target, K=[[1, 0, 0], [0, 1, 0], [0, 0, 1]], image_size=(w, h))
+    pc = probe.to_cam(verts)
+    xy = np.abs(pc[:, :2] / pc[:, 2:3]).max(axis=0)
+    m = rng.uniform(*cfg.margin)
+    f = min((w / 2) / (xy[0] * m), (h / 2) / (xy[1] * m))
+    K = [[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1]]
+    dist = np.zeros(5)
+    if rng.random() < cfg.distortion_fraction:
+        dist[0], dist[1] = rng.uniform(-0.12, 0.06), rng.uniform(-0.02, 0.02)
+    return Camera.look_at(C, target, K=K, image_size=(w, h), dist=dist)
+
+
+def _touches_border(mask) -> bool:
+    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+
+
+def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig) -> dict | None:
+    """One training entry for ``verts`` (V, 3) world, ``faces`` (F, 3), or None if something is cut off."""
+    from studio.canonical.canonicalize import canonical_mask, estimate_subject
+    from studio.canonical.illumination import illumination_channels, light_geometry
+
+    image = rasterize_silhouette(verts, faces, camera)
+    if image.sum() < 50 or _touches_border(image):
+        return None
+    try:
+        est = estimate_subject(image, camera)
+    except InputError:
+        return None
+    frame = CanonicalFrame(est.g, est.h, n=cfg.n, pad=cfg.pad)
+    canon = canonical_mask(image, camera, frame) >= 0.5
+    shadow = rasterize_silhouette(verts, faces, frame.camera(light))
+    if _touches_border(canon) or _touches_border(shadow) or not shadow.any():
+        return None
+    geom = light_geometry(light, camera.center, frame.center)
+    illum = illumination_channels(geom, cfg.n, "light")[0] >= 0.5
+    z = verts[:, 2]
+    return {"canon": canon, "shadow": shadow, "illum": illum, "image": image,
+            "light": np.asarray(light, float), "K": camera.K, "R": camera.R, "t": camera.t,
+            "dist": camera.dist, "g": est.g, "h": est.h,
+            "g_true": np.array([*np.median(verts[z < z.min() + 0.05, :2], axis=0), 0.0]),
+            "h_true": float(z.max() - z.min()), **geom.to_dict()}
+
+
+# ----- shards --------------------------------------------------------------------------
+def _hip(verts) -> np.ndarray:
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + 0.53 * (hi[2] - lo[2])])
+
+
+def _character_entries(rng, char, cfg: DatasetConfig, thetas) -> list[dict]:
+    """Entries from one character, one per theta in ``thetas`` (degrees), views_per_pose per pose."""
+    out = []
+    faces = np.asarray(char.faces)
+    per_pose = cfg.views_per_pose
+    for p in range(0, len(thetas), per_pose):
+        frame = rng.uniform(0, max(char.n_frames - 1, 0))
+        verts = np.asarray(char.pose(frame, rng), float)
+        hip = _hip(verts)
+        for theta in thetas[p:p + per_pose]:
+            for _attempt in range(4):
+                az_c = rng.uniform(0, 2 * np.pi)
+                camera = sample_camera(rng, verts, hip, cfg, az_c)
+                az_l = az_c + np.radians(theta) * rng.choice([-1.0, 1.0])
+                light = _ring_point(rng, hip, cfg.radius, cfg.height, az_l)
+                entry = make_entry(verts, faces, camera, light, cfg)
+                if entry is not None:
+                    entry["frame"] = frame
+                    out.append(entry)
+                    break
+    return out
+
+
+def generate_shard(source: CharacterSource, cfg: DatasetConfig, split: str, index: int,
+                   bodies: list[str], motions: list[str], size: int) -> dict[str, np.ndarray]:
+    """``size`` entries of ``split`` for shard ``index`` (reproducible from the seed) -> stacked arrays."""
+    ss = np.random.SeedSequence([cfg.seed, SPLIT_CODES[split], index])
+    rng = np.random.default_rng(ss)
+    per_char = cfg.poses_per_character * cfg.views_per_pose
+    entries: list[dict] = []
+    while len(entries) < size:
+        b, m = int(rng.integers(len(bodies))), int(rng.integers(len(motions)))
+        char = source.character(bodies[b], motions[m])
+        k = min(per_char, size - len(entries))
+        thetas = 180.0 * (rng.permutation(k) + rng.random(k)) / k  # stratified over 0-180
+        new = _character_entries(rng, char, cfg, thetas)
+        for e in new:
+            e["body"], e["motion"] = b, m
+        entries.extend(new)
+    return pack_entries(entries[:size])
+
+
+def pack_entries(entries: list[dict]) -> dict[str, np.ndarray]:
+    """A list of entry dicts -> shard arrays (masks as packed bits)."""
+    out = {}
+    for key in entries[0]:
+        arr = np.stack([np.asarray(e[key]) for e in entries])
+        out[key] = np.packbits(arr, axis=-1) if arr.dtype == bool else arr
+    out["image_width"] = np.array(entries[0]["image"].shape[1])
+    return out
+
+
+def unpack_masks(packed, width: int) -> np.ndarray:
+    """(..., H, ceil(W/8)) packed bits -> (..., H, W) bool."""
+    return np.unpackbits(packed, axis=-1, count=width).astype(bool)
+
+
+# ----- the whole dataset --------------------------------------------------------------------
+def split_ids(ids: list[str], chosen: tuple[str, ...], every: int) -> tuple[list[str], list[str]]:
+    """(train, test) ids: ``chosen`` go to test, or every ``every``-th id when none are chosen."""
+    ids = sorted(ids)
+    unknown = set(chosen) - set(ids)
+    if unknown:
+        raise InputError(f"dataset: unknown test ids {sorted(unknown)}; available: {ids}")
+    test = [i for i in ids if i in chosen] if chosen else ids[every // 2::every]
+    train = [i for i in ids if i not in test]
+    if not train or not test:
+        raise InputError(f"dataset: need ids for both splits, got train={train} test={test}")
+    return train, test
+
+
+def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: int, n_test: int,
+                     force: bool = False) -> dict:
+    """Write (or resume) a dataset of ``n_train`` + ``n_test`` entries to ``out``; return its description."""
+    from studio.console import info, progress
+
+    out = Path(out)
+    bodies = split_ids(source.body_ids(), cfg.test_bodies, 5)
+    motions = split_ids(source.motion_names(), cfg.test_motions, 3)
+    desc = {"version": DATASET_VERSION, "config": cfg.to_dict(),
+            "splits": {s: {"bodies": bodies[i], "motions": motions[i], "n": n}
+                       for i, (s, n) in enumerate([("train", n_train), ("test", n_test)])}}
+    meta = out / "dataset.json"
+    if meta.exists() and not force:
+        old = json.loads(meta.read_text())
+        if old["config"] != json.loads(json.dumps(desc["config"])) or old["splits"] != desc["splits"]:
+            raise InputError(f"{meta}: a different dataset is already here (use --force to overwrite)")
+        info(f"resuming the dataset in {out}")
+    write_json_atomic(meta, desc)
+    t0, made = time.perf_counter(), 0
+    jobs = [(s, i, min(cfg.shard_size, d["n"] - i * cfg.shard_size))
+            for s, d in desc["splits"].items() for i in range(-(-d["n"] // cfg.shard_size))]
+    for split, index, size in progress(jobs, description="dataset shards"):
+        path = out / split / f"shard_{index:05d}.npz"
+        if path.exists() and not force:
+            continue
+        d = desc["splits"][split]
+        arrays = generate_shard(source, cfg, split, index, d["bodies"], d["motions"], size)
+        with atomic_path(path, force=True) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+        made += size
+    dt = time.perf_counter() - t0
+    if made:
+        info(f"generated {made} entries in {dt:.1f} s ({made / dt:.1f} entries/s)")
+    desc["entries_per_s"] = made / dt if made else None
+    return desc
+
+
+@dataclass
+class Split:
+    """One split of a dataset, held in memory as packed bits (about 6 KB per entry at N = 128)."""
+
+    root: Path
+    name: str
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    bodies: list[str] = field(default_factory=list)
+    motions: list[str] = field(default_factory=list)
+    n: int = 128
+
+    def __len__(self) -> int:
+        return len(self.arrays["theta"])
+
+    def masks(self, key: str, idx) -> np.ndarray:
+        """(K, N, N) bool ``canon`` / ``shadow`` / ``illum`` masks of entries ``idx``."""
+        return unpack_masks(self.arrays[key][idx], self.n)
+
+
+def load_split(root, split: str, keys: tuple[str, ...] | None = None) -> Split:
+    """Read every shard of ``split`` under ``root`` (``keys`` limits which arrays are kept)."""
+    root = Path(root)
+    meta = root / "dataset.json"
+    if not meta.is_file():
+        raise InputError(f"{root}: not a dataset (no dataset.json)")
+    desc = json.loads(meta.read_text())
+    if split not in desc["splits"]:
+        raise InputError(f"{meta}: no split {split!r} (has {sorted(desc['splits'])})")
+    shards = sorted((root / split).glob("shard_*.npz"))
+    if not shards:
+        raise InputError(f"{root / split}: no shards")
+    parts: dict[str, list] = {}
+    for p in shards:
+        try:
+            with np.load(p) as z:
+                for k in z.files:
+                    if keys is None or k in keys:
+                        parts.setdefault(k, []).append(z[k])
+        except (OSError, ValueError) as e:
+            raise InputError(f"{p}: unreadable shard ({e})") from None
+    arrays = {k: (np.concatenate(v) if v[0].ndim else v[0]) for k, v in parts.items()}
+    d = desc["splits"][split]
+    return Split(root, split, arrays, d["bodies"], d["motions"], int(desc["config"]["n"]))

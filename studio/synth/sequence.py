@@ -1,0 +1,189 @@
+"""Write a synthetic calibrated studio sequence (the sequence folder format of the README).
+
+A character is filmed by a ring of cameras (:mod:`studio.synth.ring`). Per frame:
+exact masks for every camera (:func:`recon.raster.rasterize_silhouette` of the posed
+mesh), Cycles RGB for a few chosen cameras (:mod:`studio.synth.rgb`), and the truth:
+the posed mesh as PLY and the subject's floor contact point g and height h.
+
+Truth definitions (world frame, floor plane from calib.json, up = its normal):
+
+- h: the posed mesh's extent along up above the floor, ``max(up . v) - floor offset``;
+- g: the floor contact point. The "lowest point" of a flat sole is ill-defined (any
+  sole vertex may be lowest by a millimetre), so g is the mean of the vertices within
+  ``CONTACT_TOL`` of the lowest one (the contact patch), projected onto the floor.
+
+The whole folder is written into a temporary sibling and renamed into place at the
+end, so an interrupted run never leaves a half sequence at OUT.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from calib.errors import InputError
+from calib.fileio import check_writable, write_image_atomic, write_json_atomic
+from calib.io import Rig, save_calib
+from calib.plane import Plane
+from studio.synth.ring import RingSpec, ring_rig
+
+CONTACT_TOL = 0.01  # metres above the lowest vertex that still count as floor contact
+FRAMING_FRAMES = 64  # frames sampled to frame the cameras on the subject
+
+
+@dataclass(frozen=True)
+class SequenceSpec:
+    """What to write.
+
+    Attributes:
+        frames: number of frames (the motion loops if it is shorter).
+        ring: the camera ring.
+        seed: the camera ring's seed (and Cycles').
+        rgb_cameras: names of the cameras that get RGB frames (empty: none).
+        samples: Cycles samples per pixel for the RGB frames.
+    """
+
+    frames: int = 30
+    ring: RingSpec = field(default_factory=RingSpec)
+    seed: int = 0
+    rgb_cameras: tuple[str, ...] = ("cam00",)
+    samples: int = 16
+
+
+def frame_name(i: int, suffix: str = ".png") -> str:
+    """The file name of frame ``i``: six zero-padded digits."""
+    return f"{i:06d}{suffix}"
+
+
+def subject_truth(vertices, floor: Plane) -> tuple[np.ndarray, float]:
+    """(V, 3) world posed vertices -> (g (3,) world on the floor, h metres); see the module docstring."""
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    height = floor.signed_distance(v)
+    contact = v[height <= height.min() + CONTACT_TOL]
+    g = floor.project_points(contact.mean(axis=0, keepdims=True))[0]
+    return g, float(height.max())
+
+
+def prepare_output(out: Path, force: bool) -> Path:
+    """Check OUT may be written; return a fresh temporary folder beside it for the new sequence."""
+    out = Path(out)
+    check_writable(out, force)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not any((out / n).exists() for n in ("sequence.json", "calib.json")):
+        raise InputError(f"{out}: a non-empty folder that is not a sequence; not replacing it even with --force")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    os.chmod(tmp, 0o755)  # mkdtemp makes it private; the sequence is an ordinary folder
+    return tmp
+
+
+def _publish(tmp: Path, out: Path) -> None:
+    """Move the finished sequence ``tmp`` to ``out``, replacing an old sequence there."""
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, old / out.name)
+        os.replace(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, out)
+
+
+def framing_points(character, frames: int) -> np.ndarray:
+    """(P, 3) world: the character's vertices over (up to FRAMING_FRAMES of) the sequence's frames."""
+    idx = np.unique(np.linspace(0, frames - 1, min(frames, FRAMING_FRAMES)).round().astype(int))
+    return np.concatenate([character.vertices(int(i) % character.n_frames) for i in idx])
+
+
+def write_sequence(out, character, spec: SequenceSpec = SequenceSpec(), force: bool = False) -> dict:
+    """Write ``character`` filmed as ``spec`` says to the sequence folder ``out``.
+
+    Returns a summary: ``{"out", "frames", "cameras", "rgb_cameras", "timings_s": {...}}``.
+    """
+    out = Path(out)
+    if spec.frames < 1:
+        raise InputError(f"frames must be at least 1, got {spec.frames}")
+    tmp = prepare_output(out, force)
+    try:
+        summary = _write_all(tmp, character, spec)
+        _publish(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    summary["out"] = str(out)
+    return summary
+
+
+def _write_all(root: Path, character, spec: SequenceSpec) -> dict:
+    from studio.console import info
+
+    t0 = time.perf_counter()
+    rig = ring_rig(spec.ring, framing_points(character, spec.frames), spec.seed)
+    missing = [n for n in spec.rgb_cameras if n not in rig.cameras]
+    if missing:
+        raise InputError(f"--rgb-cameras: no camera {', '.join(missing)} (the ring has {rig.names[0]}..{rig.names[-1]})")
+    save_calib(rig, root / "calib.json")
+    if spec.frames > character.n_frames:
+        info(f"{character.name}/{character.motion} has {character.n_frames} frames; looping it for {spec.frames}")
+    renderer = None
+    if spec.rgb_cameras:
+        from studio.synth.rgb import RgbRenderer
+
+        renderer = RgbRenderer(character, [rig[n] for n in spec.rgb_cameras], samples=spec.samples,
+                               floor=rig.floor_or_default(), seed=spec.seed)
+    timings = {"setup": time.perf_counter() - t0, "masks": 0.0, "rgb": 0.0, "truth": 0.0}
+    subjects = _frame_loop(root, character, rig, renderer, spec.frames, timings)
+    _write_metadata(root, character, rig, spec, subjects, timings)
+    timings["total"] = time.perf_counter() - t0
+    return {"frames": spec.frames, "cameras": rig.names, "rgb_cameras": list(spec.rgb_cameras),
+            "timings_s": {k: round(v, 3) for k, v in timings.items()}}
+
+
+def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings: dict) -> list[dict]:
+    from recon.raster import rasterize_silhouette
+    from studio.console import progress, warn
+    from studio.synth.ply import write_ply_atomic
+
+    floor = rig.floor_or_default()
+    subjects = []
+    for i in progress(range(frames), total=frames, description=f"synth {character.name}"):
+        cf = i % character.n_frames
+        t = time.perf_counter()
+        verts = renderer.pose(cf) if renderer else character.vertices(cf)
+        for name, cam in rig.cameras.items():
+            mask = rasterize_silhouette(verts, character.faces, cam)
+            if not mask.any():
+                warn(f"frame {i}: the subject is outside camera {name}; its mask is empty")
+            write_image_atomic(root / name / "masks" / frame_name(i), mask.astype(np.uint8) * 255)
+        timings["masks"] += time.perf_counter() - t
+        if renderer:
+            t = time.perf_counter()
+            for name, rgb in renderer.render().items():
+                write_image_atomic(root / name / "images" / frame_name(i), rgb)
+            timings["rgb"] += time.perf_counter() - t
+        t = time.perf_counter()
+        write_ply_atomic(root / "truth" / "meshes" / frame_name(i, ".ply"), verts, character.faces)
+        g, h = subject_truth(verts, floor)
+        subjects.append({"frame": i, "g": [round(float(x), 6) for x in g], "h": round(h, 6)})
+        timings["truth"] += time.perf_counter() - t
+    return subjects
+
+
+def _write_metadata(root: Path, character, rig: Rig, spec: SequenceSpec, subjects, timings) -> None:
+    write_json_atomic(root / "truth" / "subject.json", {
+        "character": character.name, "motion": character.motion,
+        "g_definition": f"mean of the vertices within {CONTACT_TOL} m of the lowest, on the floor",
+        "h_definition": "extent of the posed mesh along up above the floor",
+        "frames": subjects})
+    write_json_atomic(root / "sequence.json", {
+        "fps": character.fps, "n_frames": spec.frames, "cameras": rig.names,
+        "character": character.name, "motion": character.motion, "seed": spec.seed,
+        "image_size": list(spec.ring.image_size), "rgb_cameras": list(spec.rgb_cameras),
+        "samples": spec.samples, "generator": "studio synth sequence",
+        "timings_s": {k: round(v, 3) for k, v in timings.items()}})
