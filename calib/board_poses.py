@@ -55,19 +55,18 @@ def chain_poses(cam_from_board: dict[str, dict[str, np.ndarray]], reference: str
     return cams, boards
 
 
-def _to_params(T: np.ndarray) -> np.ndarray:
+def _perturbed(T0: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """(4, 4) ``T0`` moved by a small motion ``p`` (6,) = (rotation vector, translation).
+
+    Poses are optimised as increments on their initial values, so no pose sits at the
+    Rodrigues singularity (a board flipped by WORLD_FROM_BOARD is a 180 degree rotation).
+    """
     import cv2
 
-    return np.r_[cv2.Rodrigues(T[:3, :3])[0].ravel(), T[:3, 3]]
-
-
-def _from_params(p: np.ndarray) -> np.ndarray:
-    import cv2
-
-    T = np.eye(4)
-    T[:3, :3] = cv2.Rodrigues(p[:3].reshape(3, 1))[0]
-    T[:3, 3] = p[3:6]
-    return T
+    D = np.eye(4)
+    D[:3, :3] = cv2.Rodrigues(np.asarray(p[:3], float).reshape(3, 1))[0]
+    D[:3, 3] = p[3:6]
+    return D @ T0
 
 
 def refine_poses(cams, boards, observations, intrinsics, reference: str, loss_scale: float = 1.0):
@@ -91,14 +90,18 @@ def refine_poses(cams, boards, observations, intrinsics, reference: str, loss_sc
     free = [k for k in boards if k != reference]
     ci = {c: i for i, c in enumerate(cam_names)}
     bi = {k: len(cam_names) + i for i, k in enumerate(free)}
-    x0 = np.concatenate([_to_params(cams[c]) for c in cam_names] + [_to_params(boards[k]) for k in free])
+    x0 = np.zeros(6 * (len(cam_names) + len(free)))
+
+    def pose_cam(x, c):
+        return _perturbed(cams[c], x[6 * ci[c]: 6 * ci[c] + 6])
+
+    def pose_board(x, k):
+        return boards[k] if k == reference else _perturbed(boards[k], x[6 * bi[k]: 6 * bi[k] + 6])
 
     def residuals(x):
         out = []
         for cam, k, pts, pix in observations:
-            Tc = _from_params(x[6 * ci[cam]: 6 * ci[cam] + 6])
-            Tb = boards[k] if k == reference else _from_params(x[6 * bi[k]: 6 * bi[k] + 6])
-            T = Tc @ Tb
+            T = pose_cam(x, cam) @ pose_board(x, k)
             rvec = cv2.Rodrigues(T[:3, :3])[0]
             K, dist = intrinsics[cam]
             uv, _ = cv2.projectPoints(pts, rvec, T[:3, 3], K, dist)
@@ -116,8 +119,6 @@ def refine_poses(cams, boards, observations, intrinsics, reference: str, loss_sc
         row += 2 * len(pts)
     sol = least_squares(residuals, x0, jac_sparsity=sparsity, loss="huber", f_scale=loss_scale,
                         x_scale="jac", method="trf")
-    cams = {c: _from_params(sol.x[6 * ci[c]: 6 * ci[c] + 6]) for c in cam_names}
-    boards = {k: (boards[k] if k == reference else _from_params(sol.x[6 * bi[k]: 6 * bi[k] + 6]))
-              for k in boards}
     r = residuals(sol.x).reshape(-1, 2)
-    return cams, boards, float(np.sqrt(np.mean(np.sum(r * r, axis=1))))
+    rms = float(np.sqrt(np.mean(np.sum(r * r, axis=1))))
+    return ({c: pose_cam(sol.x, c) for c in cam_names}, {k: pose_board(sol.x, k) for k in boards}, rms)

@@ -32,7 +32,7 @@ import numpy as np
 from calib.camera import Camera
 from calib.errors import InputError
 from calib.plane import Plane
-from recon.cellproject import IN, MIXED, OUT, CellProjector
+from recon.cellproject import IN, MIXED, OUT, CellProjector, FloorClassifier
 from recon.grid import Grid
 from recon.undistort import ideal_view
 
@@ -73,22 +73,6 @@ class Hull:
         return self.grid.centers(np.argwhere(self.occupancy))
 
 
-def _floor_status(floor: Plane, grid: Grid, qlo, qhi) -> np.ndarray:
-    """(M, 3) lattice boxes -> (M,) OUT below ``floor`` / IN above / MIXED across it."""
-    lat = [grid.lattice(a) for a in range(3)]
-    n = floor.normal
-    d_lo = np.zeros(len(qlo))
-    d_hi = np.zeros(len(qlo))
-    for a in range(3):
-        lo, hi = n[a] * lat[a][qlo[:, a]], n[a] * lat[a][qhi[:, a]]
-        d_lo += np.minimum(lo, hi)
-        d_hi += np.maximum(lo, hi)
-    status = np.full(len(qlo), MIXED, np.int8)
-    status[d_hi < floor.offset] = OUT
-    status[d_lo >= floor.offset] = IN
-    return status
-
-
 def _fill(occ, cells, block: int) -> None:
     """Set the ``block``^3 voxels of each (M, 3) cell in ``occ`` (dims multiples of block)."""
     if len(cells) == 0:
@@ -98,55 +82,54 @@ def _fill(occ, cells, block: int) -> None:
     view[cells[:, 0], :, cells[:, 1], :, cells[:, 2], :] = True
 
 
-def _children(cells, block, dims):
-    """(M, 3) cells at ``block`` -> their children at ``block // 2`` that lie in the grid."""
+def _children(cells, pending, block, dims):
+    """(M, 3) cells at ``block`` and their (M, C) pending flags -> the children in the grid, and theirs."""
     children = (2 * cells[:, None, :] + _CHILD[None]).reshape(-1, 3)
-    return children[np.all(children * (block // 2) < np.asarray(dims), axis=1)]
+    inside = np.all(children * (block // 2) < np.asarray(dims), axis=1)
+    return children[inside], np.repeat(pending, 8, axis=0)[inside]
 
 
-def _lattice_boxes(cells, block, dims, sample):
-    """(M, 3) cells at ``block`` -> (M, 3) low and high lattice indices of their sample points."""
+def _sample_centers(cells, block, dims, sample):
+    """(M, 3) cells at ``block`` -> (M, 3) lattice index of each cell's sample-box centre."""
     lo = cells * block
     hi = np.minimum(lo + block - 1, np.asarray(dims) - 1)
-    if sample == "center":
-        return 2 * lo + 1, 2 * hi + 1
-    return 2 * lo, 2 * hi + 2
+    return lo + hi + 1  # (2 lo + 1 + 2 hi + 1) / 2 for centres, (2 lo + 2 hi + 2) / 2 for corners
 
 
-def _classify_leaves(projectors, floor, grid, cells):
-    """(M, 3) leaf voxels, centre sampling -> the voxels kept, and the number of tests."""
-    qx, qy, qz = (2 * cells[:, a] + 1 for a in range(3))
+def _classify_leaves(projectors, grid, cells, pending):
+    """(M, 3) leaf voxels, centre sampling, (M, C) pending -> (M,) bool kept; returns tests made."""
+    q = 2 * cells + 1
+    alive = np.ones(len(cells), bool)
     tests = 0
-    for p in projectors:
-        tests += len(qx)
-        keep = p.classify_points(qx, qy, qz)
-        qx, qy, qz = qx[keep], qy[keep], qz[keep]
-        if len(qx) == 0:
-            break
-    cells = np.stack([(qx - 1) // 2, (qy - 1) // 2, (qz - 1) // 2], axis=1)
-    if floor is not None and len(cells):
-        q = 2 * cells + 1
-        cells = cells[_floor_status(floor, grid, q, q) != OUT]
-    return cells, tests
+    for c, p in enumerate(projectors):
+        idx = np.flatnonzero(pending[:, c] & alive)
+        tests += len(idx)
+        if len(idx):
+            alive[idx[~p.classify_points(q[idx, 0], q[idx, 1], q[idx, 2])]] = False
+    return alive, tests
 
 
-def _classify(projectors, floor, grid, cells, block, sample):
-    """(M, 3) cells -> (kept cells, their status IN/MIXED, number of tests)."""
-    qlo, qhi = _lattice_boxes(cells, block, grid.dims, sample)
-    status = np.full(len(cells), IN, np.int8)
+def _classify(projectors, grid, cells, pending, block, sample):
+    """(M, 3) cells, (M, C) pending -> ((M,) int8 status OUT/IN/MIXED, tests made).
+
+    A camera that finds a cell wholly inside its silhouette is cleared from the cell's
+    pending flags (its descendants are inside too); only pending cameras test a cell.
+    """
+    qc = _sample_centers(cells, block, grid.dims, sample)
+    half = 0.5 * grid.voxel_size * (block - 1 if sample == "center" else block)
+    alive = np.ones(len(cells), bool)
     tests = 0
-    for p in projectors:
-        tests += len(cells)
-        s = p.classify_boxes(qlo, qhi)
-        keep = s != OUT
-        cells, qlo, qhi, status = cells[keep], qlo[keep], qhi[keep], np.maximum(status[keep], s[keep])
-        if len(cells) == 0:
-            break
-    if floor is not None and len(cells):
-        s = _floor_status(floor, grid, qlo, qhi)
-        keep = s != OUT
-        cells, status = cells[keep], np.maximum(status[keep], s[keep])
-    return cells, status, tests
+    for c, p in enumerate(projectors):
+        idx = np.flatnonzero(pending[:, c] & alive)
+        tests += len(idx)
+        if len(idx) == 0:
+            continue
+        s = p.classify_boxes(qc[idx], half)
+        alive[idx[s == OUT]] = False
+        pending[idx[s == IN], c] = False
+    status = np.where(pending.any(axis=1), MIXED, IN).astype(np.int8)
+    status[~alive] = OUT
+    return status, tests
 
 
 def carve(cameras: list[Camera], masks, grid: Grid, outside: str = "keep", sample: str = "center",
@@ -171,26 +154,32 @@ def carve(cameras: list[Camera], masks, grid: Grid, outside: str = "keep", sampl
     keep = outside == "keep"
     support = "bilinear" if sample == "corners" else "nearest"
     projectors = [CellProjector(*ideal_view(c, m, keep), grid, keep, support) for c, m in zip(cameras, masks)]
+    if floor is not None:
+        projectors.append(FloorClassifier(floor, grid))
     levels = max(0, int(np.ceil(np.log2(max(grid.dims) / 8.0))))
     block = 2 ** levels
     nb = -(-np.asarray(grid.dims) // block)
     occ = np.zeros(tuple(nb * block), bool)
     cells = np.argwhere(np.ones(tuple(nb), bool)).astype(np.int32)
+    pending = np.ones((len(cells), len(projectors)), bool)
     tests = 0
     while len(cells):
         if sample == "center" and block <= 2:  # point tests of the 8 children beat one box test
-            cells = _children(cells, 2, grid.dims) if block == 2 else cells
-            cells, n = _classify_leaves(projectors, floor, grid, cells)
-            _fill(occ, cells, 1)
+            if block == 2:
+                cells, pending = _children(cells, pending, 2, grid.dims)
+            keep, n = _classify_leaves(projectors, grid, cells, pending)
+            _fill(occ, cells[keep], 1)
             tests += n
             break
-        cells, status, n = _classify(projectors, floor, grid, cells, block, sample)
+        status, n = _classify(projectors, grid, cells, pending, block, sample)
         tests += n
         if block == 1:
-            _fill(occ, cells, 1)  # leaves: anything not carved is kept
+            _fill(occ, cells[status != OUT], 1)  # leaves: anything not carved is kept
             break
         _fill(occ, cells[status == IN], block)
-        cells, block = _children(cells[status == MIXED], block, grid.dims), block // 2
+        mixed = status == MIXED
+        cells, pending = _children(cells[mixed], pending[mixed], block, grid.dims)
+        block //= 2
     occ = np.ascontiguousarray(occ[: grid.dims[0], : grid.dims[1], : grid.dims[2]])
     return Hull(occ, grid, [c.name for c in cameras], tests)
 

@@ -2,8 +2,8 @@
 
 The camera is a pinhole without distortion (distorted cameras are first turned into
 ideal ones with :func:`recon.undistort.ideal_view`). A box (a cell of the carving
-octree) is given by the lattice indices (see :mod:`recon.grid`) of its lowest and
-highest sample points. Its centre is projected, and a bound on how far any point of
+octree) is given by the lattice index (see :mod:`recon.grid`) of its centre and a
+bound on its half-extent. Its centre is projected, and a bound on how far any point of
 the box can land from it (first-order exact for a pinhole: the box's half-extents times
 the projection's sensitivity, divided by the box's nearest depth) gives a pixel box
 that contains the whole projected box. That pixel box is looked up in the mask's
@@ -29,10 +29,9 @@ _FAR = 1e7
 
 def summed_area(mask) -> np.ndarray:
     """(H, W) bool -> (H + 1, W + 1) int32 summed-area table (row/column 0 are zeros)."""
-    m = np.asarray(mask, bool)
-    sat = np.zeros((m.shape[0] + 1, m.shape[1] + 1), np.int32)
-    np.cumsum(np.cumsum(m, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
-    return sat
+    import cv2
+
+    return cv2.integral(np.asarray(mask, bool).view(np.uint8), sdepth=cv2.CV_32S)
 
 
 class CellProjector:
@@ -52,17 +51,17 @@ class CellProjector:
             raise ValueError("CellProjector needs an undistorted camera (see recon.undistort.ideal_view)")
         self.camera = camera
         self.mask = np.ascontiguousarray(mask, dtype=bool)
-        self.sat = summed_area(self.mask)
+        self.sat_flat = summed_area(self.mask).ravel()
         self.keep_outside = keep_outside
         self.bilinear = support == "bilinear"
         self.w, self.h = camera.image_size
         self.padded = np.pad(self.mask, 1, constant_values=keep_outside).ravel()  # one-pixel policy border
         KR, Kt = camera.K @ camera.R, camera.K @ camera.t
         self.KR, self.R2 = KR, camera.R[2]
-        self.half = 0.25 * grid.voxel_size  # metres per lattice step / 2
         # (3, 2n+1) per axis: contribution of each lattice coordinate to (u z, v z, z)
         self.terms = [(KR[:, a, None] * grid.lattice(a)[None]) for a in range(3)]
         self.terms[0] = self.terms[0] + Kt[:, None]
+        self.terms = [t.astype(np.float32) for t in self.terms]
 
     def _homog(self, qx, qy, qz):
         tx, ty, tz = self.terms
@@ -83,43 +82,67 @@ class CellProjector:
         flat[behind] = 0
         return self.padded[flat]
 
-    def classify_boxes(self, qlo, qhi) -> np.ndarray:
-        """(M, 3) int lattice indices of each box's low and high samples -> (M,) int8 OUT / IN / MIXED."""
-        qc = (qlo + qhi) // 2
+    def classify_boxes(self, qc, half: float) -> np.ndarray:
+        """Boxes -> (M,) int8 OUT / IN / MIXED.
+
+        Args:
+            qc: (M, 3) int lattice indices of each box's centre.
+            half: the boxes' largest half-extent in metres (a bound, per axis).
+        """
         U, V, Z = self._homog(qc[:, 0], qc[:, 1], qc[:, 2])
-        hs = (qhi - qlo) * self.half  # (M, 3) half-extents in metres
-        dz = hs @ np.abs(self.R2)
-        zmin = Z - dz
-        ok = zmin > NEAR
-        zs = np.where(ok, zmin, 1.0)
-        u, v = U / np.where(ok, Z, 1.0), V / np.where(ok, Z, 1.0)
-        du = (np.abs(self.KR[0][None] - u[:, None] * self.R2[None]) * hs).sum(1) / zs
-        dv = (np.abs(self.KR[1][None] - v[:, None] * self.R2[None]) * hs).sum(1) / zs
-        if self.bilinear:
-            i0, i1 = np.floor(u - du), np.floor(u + du) + 1
-            j0, j1 = np.floor(v - dv), np.floor(v + dv) + 1
-        else:
-            i0, i1 = np.floor(u - du + 0.5), np.floor(u + du + 0.5)
-            j0, j1 = np.floor(v - dv + 0.5), np.floor(v + dv + 0.5)
-        status = self._box_status(*(np.clip(a, -_FAR, _FAR) for a in (i0, i1, j0, j1)))
+        dz = half * float(np.abs(self.R2).sum())
+        ok = Z - dz > NEAR
+        zc = np.where(ok, Z, 1.0)
+        zs = np.where(ok, Z - dz, 1.0) / half
+        u, v = U / zc, V / zc
+        (a0, a1, a2), (b0, b1, b2), (r0, r1, r2) = self.KR[0], self.KR[1], self.R2
+        du = (np.abs(a0 - u * r0) + np.abs(a1 - u * r1) + np.abs(a2 - u * r2)) / zs
+        dv = (np.abs(b0 - v * r0) + np.abs(b1 - v * r1) + np.abs(b2 - v * r2)) / zs
+        off = 0.0 if self.bilinear else 0.5
+        i0, j0 = np.floor(u - du + off), np.floor(v - dv + off)
+        i1, j1 = np.floor(u + du + off) + self.bilinear, np.floor(v + dv + off) + self.bilinear
+        status = self._box_status(i0, i1, j0, j1)
         status[~ok] = MIXED
         status[Z + dz <= NEAR] = IN if self.keep_outside else OUT  # wholly behind the camera
         return status
 
     def _box_status(self, i0, i1, j0, j1) -> np.ndarray:
         """Pixel boxes (M,) float inclusive bounds -> (M,) int8 status from the summed-area table."""
-        ci0, ci1 = np.maximum(i0, 0), np.minimum(i1, self.w - 1)
-        cj0, cj1 = np.maximum(j0, 0), np.minimum(j1, self.h - 1)
-        valid = (ci1 >= ci0) & (cj1 >= cj0)
-        a0, a1 = ci0.astype(np.int64).clip(0, self.w), (ci1 + 1).astype(np.int64).clip(0, self.w)
-        b0, b1 = cj0.astype(np.int64).clip(0, self.h), (cj1 + 1).astype(np.int64).clip(0, self.h)
-        s = self.sat
-        count = (s[b1, a1] - s[b0, a1] - s[b1, a0] + s[b0, a0]).astype(np.float64)
-        count[~valid] = 0
+        w, h = self.w, self.h
+        i0, i1, j0, j1 = (np.clip(x, -_FAR, _FAR) for x in (i0, i1, j0, j1))
+        a0, a1 = np.clip(i0, 0, w).astype(np.int32), np.clip(i1 + 1, 0, w).astype(np.int32)
+        b0, b1 = np.clip(j0, 0, h).astype(np.int32) * (w + 1), np.clip(j1 + 1, 0, h).astype(np.int32) * (w + 1)
+        s = self.sat_flat
+        count = (s.take(b1 + a1) - s.take(b0 + a1) - s.take(b1 + a0) + s.take(b0 + a0)).astype(np.float64)
         area = (i1 - i0 + 1) * (j1 - j0 + 1)
         if self.keep_outside:
-            count += area - np.where(valid, (ci1 - ci0 + 1) * (cj1 - cj0 + 1), 0.0)
+            count += area - (a1 - a0) * ((b1 - b0) // (w + 1))
         status = np.full(len(i0), MIXED, np.int8)
         status[count <= 0] = OUT
         status[count >= area] = IN
+        return status
+
+
+class FloorClassifier:
+    """The half-space above ``floor`` as a classifier with :class:`CellProjector`'s interface."""
+
+    def __init__(self, floor, grid: Grid):
+        self.normal, self.offset = floor.normal, floor.offset
+        self.lattice = [grid.lattice(a) for a in range(3)]
+
+    def _distance(self, qx, qy, qz):
+        n, lat = self.normal, self.lattice
+        return n[0] * lat[0][qx] + n[1] * lat[1][qy] + n[2] * lat[2][qz] - self.offset
+
+    def classify_points(self, qx, qy, qz) -> np.ndarray:
+        """(M,) lattice indices -> (M,) bool: on or above the floor."""
+        return self._distance(qx, qy, qz) >= 0
+
+    def classify_boxes(self, qc, half: float) -> np.ndarray:
+        """(M, 3) box centres, half-extent bound -> (M,) int8 OUT (below) / IN (above) / MIXED."""
+        d = self._distance(qc[:, 0], qc[:, 1], qc[:, 2])
+        r = half * float(np.abs(self.normal).sum())
+        status = np.full(len(d), MIXED, np.int8)
+        status[d + r < 0] = OUT
+        status[d - r >= 0] = IN
         return status

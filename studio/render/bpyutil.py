@@ -19,12 +19,19 @@ def new_scene(name: str = "studio"):
     scene = bpy.context.scene
     scene.name = name
     world = bpy.data.worlds.new("world")
-    world.use_nodes = True
+    node_tree_of(world)
     bg = world.node_tree.nodes.get("Background")
     bg.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
     bg.inputs["Strength"].default_value = 0.0
     scene.world = world
     return scene
+
+
+def node_tree_of(idblock):
+    """The node tree of a material or world (Blender 5 always has one; older ones need use_nodes)."""
+    if idblock.node_tree is None:
+        idblock.use_nodes = True
+    return idblock.node_tree
 
 
 def link(scene, obj, collection=None):
@@ -65,8 +72,7 @@ def diffuse_material(name: str, color=(0.8, 0.8, 0.8)):
     import bpy
 
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    bsdf = mat.node_tree.nodes.get("Principled BSDF")
+    bsdf = node_tree_of(mat).nodes.get("Principled BSDF")
     bsdf.inputs["Base Color"].default_value = (*color, 1.0)
     bsdf.inputs["Roughness"].default_value = 1.0
     bsdf.inputs["Specular IOR Level"].default_value = 0.0
@@ -79,8 +85,7 @@ def emission_material(name: str, color=(1.0, 1.0, 1.0), strength: float = 1.0):
     import bpy
 
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nt = mat.node_tree
+    nt = node_tree_of(mat)
     nt.nodes.clear()
     em = nt.nodes.new("ShaderNodeEmission")
     em.inputs["Color"].default_value = (*color, 1.0)

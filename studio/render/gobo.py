@@ -63,8 +63,10 @@ def gobo_material(name: str, image):
     """Transparent where the texture is 0, opaque (black) where it is 1; linear interpolation."""
     import bpy
 
+    from studio.render.bpyutil import node_tree_of
+
     mat = bpy.data.materials.new(name)
-    nt = mat.node_tree if mat.node_tree is not None else _enable_nodes(mat)
+    nt = node_tree_of(mat)
     nt.nodes.clear()
     tex = nt.nodes.new("ShaderNodeTexImage")
     tex.image = image
@@ -80,11 +82,6 @@ def gobo_material(name: str, image):
     nt.links.new(block.outputs["BSDF"], mix.inputs[2])
     nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
     return mat
-
-
-def _enable_nodes(mat):
-    mat.use_nodes = True
-    return mat.node_tree
 
 
 def shadow_only(obj) -> None:

@@ -102,9 +102,8 @@ class ShadowScene:
                 if j != i:
                     coll.objects.link(gobo)
             light.light_linking.blocker_collection = coll
-            for j, gobo in enumerate(self.gobos):
-                if j != i:
-                    coll.collection_objects[gobo.name].light_linking.link_state = "EXCLUDE"
+            for item in coll.collection_objects:  # only excluded objects: everything else blocks
+                item.light_linking.link_state = "EXCLUDE"
 
     def set_lights(self, lights: list[LightSpec]) -> None:
         """Move the lights (same number, names and kinds as at build time)."""

@@ -12,7 +12,7 @@ from .retarget import Motion, load_motion
 from .shape import joints, morphed_base, to_world
 from .skinning import axis_angle_matrices, forward_kinematics, nlerp, quat_to_matrices, skin
 
-FLOOR_SAMPLES = 24   # frames sampled to put the clip's feet on z = 0
+FLOOR_WINDOW_S = 0.25  # half-window of the lower envelope that puts the feet on z = 0
 
 
 def skin_matrix() -> sp.csr_matrix:
@@ -52,8 +52,7 @@ class MakeHumanCharacter:
     """A MakeHuman body posed by a BVH clip (see :class:`studio.synth.character.Character`).
 
     Vertices are world metres, Z up; the body faces -Y at rest and its feet rest on z = 0
-    (the clip's floor offset is set from sampled frames so that the lowest point of a
-    typical frame touches z = 0). ``root_motion=False`` keeps the body in place
+    (the clip's floor is fitted to the lowest point of sampled frames, see ``_clip_floor``). ``root_motion=False`` keeps the body in place
     horizontally (vertical bobbing stays).
     """
 
@@ -84,7 +83,7 @@ class MakeHumanCharacter:
         n_b = len(self.bone_names)
         self._quats = Rotation.from_matrix(self._motion.local.reshape(-1, 3, 3)).as_quat() \
             .reshape(self.n_frames, n_b, 4)
-        self._floor = 0.0
+        self._floor = np.zeros(self.n_frames)
         self._floor = self._clip_floor()
 
     @property
@@ -99,7 +98,7 @@ class MakeHumanCharacter:
     def vertices(self, frame: int) -> np.ndarray:
         """``(V, 3) float`` world-frame vertices at integer ``frame`` (0 .. n_frames - 1)."""
         f = self._check_frame(frame)
-        return self._pose(self._motion.local[int(f)], self._root[int(f)])
+        return self._pose(self._motion.local[int(f)], self._root[int(f)], f)
 
     def pose_vertices(self, frame: float, perturb: np.ndarray | None = None) -> np.ndarray:
         """``(V, 3)`` vertices at a fractional frame, optionally with joint perturbations.
@@ -117,7 +116,7 @@ class MakeHumanCharacter:
             if perturb.shape != (len(self.bone_names), 3):
                 raise InputError(f"perturb must have shape ({len(self.bone_names)}, 3), got {perturb.shape}")
             local = local @ axis_angle_matrices(perturb)
-        return self._pose(local, (1 - a) * self._root[i0] + a * self._root[i1])
+        return self._pose(local, (1 - a) * self._root[i0] + a * self._root[i1], f)
 
     def random_perturbation(self, rng: np.random.Generator, sigma_deg: float = 4.0) -> np.ndarray:
         """``(B, 3)`` random axis-angle perturbation (normal, ``sigma_deg`` per axis; root none)."""
@@ -125,8 +124,9 @@ class MakeHumanCharacter:
         p[0] = 0.0
         return p
 
-    def _pose(self, local: np.ndarray, root: np.ndarray) -> np.ndarray:
-        root_head = self._heads[0] + root - np.array([0.0, 0.0, self._floor])
+    def _pose(self, local: np.ndarray, root: np.ndarray, frame: float) -> np.ndarray:
+        floor = np.interp(frame, np.arange(self.n_frames), self._floor)
+        root_head = self._heads[0] + root - np.array([0.0, 0.0, floor])
         transforms = forward_kinematics(local, self._heads, self._parents, root_head)
         return skin(self._weights, self._rest, transforms)
 
@@ -135,7 +135,16 @@ class MakeHumanCharacter:
             raise InputError(f"frame {frame} outside motion {self.motion!r} (0 .. {self.n_frames - 1})")
         return float(frame)
 
-    def _clip_floor(self) -> float:
-        """Median over sampled frames of the lowest vertex height (the clip's floor)."""
-        frames = np.unique(np.linspace(0, self.n_frames - 1, FLOOR_SAMPLES).astype(int))
-        return float(np.median([self.vertices(f)[:, 2].min() for f in frames]))
+    def _clip_floor(self) -> np.ndarray:
+        """``(n_frames,)`` floor height per frame: the smoothed lower envelope of the lowest vertex.
+
+        Mocap floors drift and some clips climb uneven terrain; the minimum over a window of
+        +-FLOOR_WINDOW_S seconds (longer than a run's flight phase) keeps the stance foot on
+        z = 0 while jumps and flight phases stay in the air.
+        """
+        from scipy.ndimage import minimum_filter1d, uniform_filter1d
+
+        low = np.array([self.vertices(f)[:, 2].min() for f in range(self.n_frames)])
+        size = 2 * max(1, int(round(FLOOR_WINDOW_S * self.fps))) + 1
+        envelope = minimum_filter1d(low, size, mode="nearest")
+        return uniform_filter1d(envelope, size, mode="nearest")

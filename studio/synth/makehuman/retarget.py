@@ -64,7 +64,7 @@ SKELETON_MAPS = {
 LANDMARKS = {"cmu": ("Head", "LeftFoot", "RightFoot", "LeftUpLeg", "RightUpLeg"),
              "daz": ("head", "lfoot", "rfoot", "lthigh", "rthigh"),
              "makehuman_old": ("Head", "Foot_L", "Foot_R", "UpLeg_L", "UpLeg_R")}
-T_POSE_FIRST = {"cmu": True, "daz": False, "makehuman_old": False}
+T_POSE_FIRST = {"cmu": True, "daz": True, "makehuman_old": False}   # frame 1 a T-pose reference
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,91 @@
+"""The subject's floor contact point g and height h from its hull, and the floor when calib.json has none.
+
+Definitions (the same as the synthetic truth's, :mod:`studio.synth.sequence`; world frame,
+up = the floor's normal):
+
+- h: the hull's extent along up above the floor, ``max(up . v) - floor offset``;
+- g: the mean of the hull points within ``tol`` of the lowest one (the contact patch),
+  projected onto the floor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import InputError
+from calib.plane import Plane
+
+CONTACT_TOL = 0.01
+
+
+def subject_root(vertices, floor: Plane, tol: float = CONTACT_TOL) -> tuple[np.ndarray, float]:
+    """(V, 3) world hull vertices -> (g (3,) world on the floor, h metres)."""
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    if len(v) == 0:
+        raise InputError("subject: the hull has no vertices")
+    height = floor.signed_distance(v)
+    contact = v[height <= height.min() + tol]
+    g = floor.project_points(contact.mean(axis=0, keepdims=True))[0]
+    return g, float(height.max())
+
+
+def ring_up(cameras: list[Camera], hint=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, str]:
+    """The up direction from the camera ring: ((3,) unit, how it was found).
+
+    With 3 or more cameras spread in a plane, the plane's normal (smallest principal axis
+    of the camera centres), turned to agree with the cameras' image up (-y axes). Otherwise,
+    the mean image up of the cameras. ``hint`` (the calib's world up) breaks a tie.
+    """
+    centers = np.array([c.center for c in cameras])
+    image_up = -np.mean([c.R[1] for c in cameras], axis=0)
+    if np.linalg.norm(image_up) < 1e-6:
+        image_up = np.asarray(hint, float)
+    image_up = image_up / np.linalg.norm(image_up)
+    if len(cameras) >= 3:
+        _, s, vt = np.linalg.svd(centers - centers.mean(0))
+        normal = vt[2]
+        if s[1] > 1e-6 and s[2] < 0.5 * s[1]:  # planar enough to trust
+            normal = normal if normal @ image_up >= 0 else -normal
+            return normal, "normal of the camera ring's plane"
+    return image_up, "mean image-up direction of the cameras"
+
+
+@dataclass(frozen=True)
+class FloorEstimate:
+    """Attributes:
+        plane: the estimated floor.
+        how: a one-line description of how it was found, for the report.
+        n_frames: frames that contributed.
+    """
+
+    plane: Plane
+    how: str
+    n_frames: int
+
+
+def estimate_floor(lowest_points, cameras: list[Camera], up_hint=(0.0, 0.0, 1.0)) -> FloorEstimate:
+    """Floor from each frame's lowest hull point (F, 3) world and the camera ring's up.
+
+    The floor's normal is the ring's up; it passes at the 10th percentile of the lowest
+    points' heights (robust to a frame whose hull bottom is cut short).
+    """
+    pts = np.asarray(lowest_points, float).reshape(-1, 3)
+    if len(pts) == 0:
+        raise InputError("floor estimate: no frame gave a hull")
+    up, how = ring_up(cameras, up_hint)
+    hint = np.asarray(up_hint, float) / np.linalg.norm(up_hint)
+    angle = float(np.degrees(np.arccos(np.clip(up @ hint, -1, 1))))
+    offset = float(np.percentile(pts @ up, 10))
+    text = (f"floor estimated: normal ({up[0]:.3f}, {up[1]:.3f}, {up[2]:.3f}) from the {how} "
+            f"({angle:.1f} deg from calib's world up), offset {offset:.3f} m from the lowest hull points "
+            f"of {len(pts)} frame(s)")
+    return FloorEstimate(Plane(up, offset), text, len(pts))
+
+
+def lowest_point(points, up) -> np.ndarray:
+    """(N, 3) world points -> (3,) the lowest along ``up``."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    return p[int(np.argmin(p @ np.asarray(up, float)))]

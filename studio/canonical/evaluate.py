@@ -1,0 +1,166 @@
+"""``studio eval``: the Table 3 analog and the Fig. 6 theta chart on a dataset split.
+
+For every entry: the CNN's canonical shadow and baseline (a)'s (planar homography),
+both scored against the true mesh's canonical shadow on the same canonical frame
+(RMSE, IoU and Dice at 0.5 / 0.95 / 0.99), and Dice in 18 theta bins of 10 degrees.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.virtual import CanonicalFrame
+from reports.metrics import PAPER_THRESHOLDS, binned_mean, mask_scores, summarize
+
+THETA_EDGES = np.arange(0, 181, 10)
+METHODS = ("cnn", "baseline_a")
+
+
+def entry_camera(split, i: int) -> Camera:
+    """The camera of entry ``i`` of a :class:`studio.synth.dataset.Split`."""
+    a = split.arrays
+    w = int(a["image_width"])
+    h = a["image"].shape[1]
+    return Camera(K=a["K"][i], R=a["R"][i], t=a["t"][i], dist=a["dist"][i], image_size=(w, h))
+
+
+def entry_frame(split, i: int, pad: float) -> CanonicalFrame:
+    return CanonicalFrame(split.arrays["g"][i], float(split.arrays["h"][i]), n=split.n, pad=pad)
+
+
+def predict_split(model, split, idx, variant: str, batch_size: int = 16, device: str = "cpu") -> np.ndarray:
+    """(K, N, N) float32 occupancy predicted by ``model`` for entries ``idx``."""
+    import torch
+
+    from studio.canonical.inputs import batch_inputs, to_occupancy
+    from studio.console import progress
+
+    out = []
+    model.eval()
+    batches = [idx[s:s + batch_size] for s in range(0, len(idx), batch_size)]
+    with torch.no_grad():
+        for b in progress(batches, total=len(batches), description="CNN"):
+            x, _ = batch_inputs(split, b, variant)
+            out.append(to_occupancy(model(torch.from_numpy(x).to(device)).cpu().numpy()[:, 0]))
+    return np.concatenate(out)
+
+
+def baseline_split(split, idx, pad: float) -> np.ndarray:
+    """(K, N, N) float32 baseline (a) shadows for entries ``idx``."""
+    from studio.canonical.baseline_planar import planar_shadow
+    from studio.console import progress
+    from studio.synth.dataset import unpack_masks
+
+    w = int(split.arrays["image_width"])
+    out = []
+    for i in progress(idx, total=len(idx), description="baseline (a)"):
+        mask = unpack_masks(split.arrays["image"][i], w)
+        out.append(planar_shadow(mask, entry_camera(split, i), entry_frame(split, i, pad),
+                                 split.arrays["light"][i]))
+    return np.stack(out)
+
+
+def score(preds: dict[str, np.ndarray], ref, theta) -> dict:
+    """Per-method summaries (mean/std of every score) and Dice@0.5 per theta bin.
+
+    ``preds``: method -> (K, N, N) occupancy; ``ref``: (K, N, N) bool; ``theta``: (K,) degrees.
+    """
+    result = {"n": int(len(ref)), "thresholds": list(PAPER_THRESHOLDS), "methods": {}}
+    for name, p in preds.items():
+        s = mask_scores(p, ref)
+        bins = binned_mean(s["dice@0.5"], theta, THETA_EDGES)
+        result["methods"][name] = {
+            "summary": {k: summarize(v) for k, v in s.items()},
+            "theta_bins": {"edges": THETA_EDGES.tolist(), "dice_mean": bins["mean"].tolist(),
+                           "dice_std": bins["std"].tolist(), "count": bins["count"].tolist()},
+            "per_entry": {k: np.asarray(v).tolist() for k, v in s.items()},
+        }
+    return result
+
+
+def markdown_table(result: dict) -> str:
+    """The Table 3 analog as Markdown (mean ± std)."""
+    keys = ["rmse"] + [f"{m}@{t:g}" for t in result["thresholds"] for m in ("iou", "dice")]
+    lines = ["| method | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
+    for name, r in result["methods"].items():
+        cells = [f"{r['summary'][k]['mean']:.3f} ± {r['summary'][k]['std']:.3f}" for k in keys]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + f"\n\n{result['n']} entries.\n"
+
+
+def theta_chart(result: dict, path) -> Path:
+    """Dice@0.5 per 10-degree theta bin, one line per method (the paper's Fig. 6)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from calib.fileio import atomic_path
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    centres = THETA_EDGES[:-1] + 5
+    for name, r in result["methods"].items():
+        b = r["theta_bins"]
+        mean, std = np.array(b["dice_mean"], float), np.array(b["dice_std"], float)
+        ax.plot(centres, mean, marker="o", label=name)
+        ax.fill_between(centres, mean - std, mean + std, alpha=0.2)
+    ax.set_xlabel("camera-light angle theta (deg)")
+    ax.set_ylabel("Dice @ 0.5")
+    ax.set_xlim(0, 180)
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    with atomic_path(path, force=True) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return Path(path)
+
+
+def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8) -> Path:
+    """A PNG of ``count`` entries: canonical mask | truth | each method (255 = occupied)."""
+    from calib.fileio import write_image_atomic
+
+    pick = np.linspace(0, len(idx) - 1, min(count, len(idx))).astype(int)
+    rows = []
+    for j in pick:
+        i = idx[j]
+        tiles = [split.masks("canon", [i])[0], split.masks("shadow", [i])[0]]
+        tiles += [p[j] for p in preds.values()]
+        row = np.concatenate([np.pad(np.asarray(t, np.float32), 1, constant_values=0.5) for t in tiles], 1)
+        rows.append(row)
+    img = (np.concatenate(rows, 0) * 255).astype(np.uint8)
+    return write_image_atomic(path, np.repeat(img[..., None], 3, axis=2))
+
+
+def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, batch_size: int = 16,
+             device: str = "cpu") -> tuple[dict, dict[str, np.ndarray], np.ndarray, object]:
+    """Score the CNN in ``checkpoint`` and baseline (a) on a split; returns (result, preds, idx, split)."""
+    import json
+
+    from studio.canonical.checkpoint import load_model
+    from studio.synth.dataset import load_split
+
+    split = load_split(data_root, split_name)
+    pad = float(json.loads((Path(data_root) / "dataset.json").read_text())["config"]["pad"])
+    model, cfg, _ = load_model(checkpoint, device=device)
+    if cfg.n != split.n:
+        from calib.errors import InputError
+
+        raise InputError(f"{checkpoint}: model is N = {cfg.n} but {data_root} is N = {split.n}")
+    idx = np.arange(len(split)) if not limit else np.arange(min(limit, len(split)))
+    preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device),
+             "baseline_a": baseline_split(split, idx, pad)}
+    ref = split.masks("shadow", idx)
+    result = score(preds, ref, split.arrays["theta"][idx])
+    a = split.arrays
+    g_err = np.linalg.norm((a["g"][idx] - a["g_true"][idx])[:, :2], axis=1) * 100
+    h_err = (a["h"][idx] - a["h_true"][idx]) / a["h_true"][idx] * 100
+    result["subject"] = {"g_error_cm": summarize(g_err), "h_error_percent": summarize(h_err),
+                         "h_abs_error_percent": summarize(np.abs(h_err))}
+    result.update({"checkpoint": str(checkpoint), "data": str(data_root), "split": split_name,
+                   "model": cfg.to_dict()})
+    return result, preds, idx, split
