@@ -25,7 +25,7 @@ Voxels that project outside a camera's image (or behind it) are kept by that cam
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -50,14 +50,12 @@ class Hull:
         grid: the voxel grid.
         cameras: names of the cameras that carved it.
         cells_tested: cell-camera tests made (a measure of the work).
-        outside: camera name -> fraction of hull voxels outside that camera's image.
     """
 
     occupancy: np.ndarray
     grid: Grid
     cameras: list[str]
     cells_tested: int = 0
-    outside: dict[str, float] = field(default_factory=dict)
 
     @property
     def n_voxels(self) -> int:

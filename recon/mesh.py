@@ -87,9 +87,20 @@ def decimate(mesh: Mesh, budget: int) -> Mesh:
     return Mesh(np.asarray(m.vertices), np.asarray(m.triangles, np.int64))
 
 
+def crop(occupancy, grid: Grid) -> tuple[np.ndarray, Grid]:
+    """(nx, ny, nz) bool -> the same cropped to its occupied box, and the matching sub-grid."""
+    idx = np.argwhere(occupancy)
+    if len(idx) == 0:
+        raise InputError("meshing: the hull is empty")
+    lo, hi = idx.min(0), idx.max(0) + 1
+    sub = Grid(grid.origin + lo * grid.voxel_size, grid.voxel_size, tuple(hi - lo))
+    return occupancy[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]], sub
+
+
 def hull_mesh(occupancy, grid: Grid, smooth: int = 10, budget: int = 0) -> Mesh:
     """Occupancy -> largest component -> marching cubes -> Taubin (``smooth`` iterations) -> decimation."""
-    return decimate(taubin(marching_cubes(largest_component(occupancy), grid), smooth), budget)
+    occ, sub = crop(occupancy, grid)
+    return decimate(taubin(marching_cubes(largest_component(occ), sub), smooth), budget)
 
 
 def write_ply(path, mesh: Mesh, force: bool = True):

@@ -34,11 +34,13 @@ def rasterize_triangles(tris, image_size) -> np.ndarray:
     w, h = image_size
     tris = np.asarray(tris, float).reshape(-1, 3, 2)
     x, y = tris[..., 0], tris[..., 1]
-    area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (y[:, 1] - y[:, 0]) * (x[:, 2] - x[:, 0])
-    ok = np.all(np.isfinite(tris.reshape(-1, 6)), axis=1) & (np.abs(area) > 1e-12)
-    y0 = np.maximum(np.ceil(y.min(axis=1) - _EPS), 0)
-    y1 = np.minimum(np.floor(y.max(axis=1) + _EPS), h - 1)
-    ok &= (y1 >= y0) & (x.max(axis=1) >= -_EPS) & (x.min(axis=1) <= w - 1 + _EPS)
+    x0, x1, x2, y0_, y1_, y2_ = x[:, 0], x[:, 1], x[:, 2], y[:, 0], y[:, 1], y[:, 2]
+    area = (x1 - x0) * (y2_ - y0_) - (y1_ - y0_) * (x2 - x0)
+    ok = np.abs(area) > 1e-12  # also False for NaN vertices
+    y0 = np.maximum(np.ceil(np.minimum(np.minimum(y0_, y1_), y2_) - _EPS), 0)
+    y1 = np.minimum(np.floor(np.maximum(np.maximum(y0_, y1_), y2_) + _EPS), h - 1)
+    ok &= (y1 >= y0) & (np.maximum(np.maximum(x0, x1), x2) >= -_EPS)
+    ok &= np.minimum(np.minimum(x0, x1), x2) <= w - 1 + _EPS
     x, y = x[ok], y[ok]
     y0, y1 = y0[ok].astype(np.int64), y1[ok].astype(np.int64)
     acc = np.zeros(h * (w + 1), np.int64)

@@ -35,21 +35,27 @@ def subject_root(vertices, floor: Plane, tol: float = CONTACT_TOL) -> tuple[np.n
 def ring_up(cameras: list[Camera], hint=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, str]:
     """The up direction from the camera ring: ((3,) unit, how it was found).
 
-    With 3 or more cameras spread in a plane, the plane's normal (smallest principal axis
-    of the camera centres), turned to agree with the cameras' image up (-y axes). Otherwise,
-    the mean image up of the cameras. ``hint`` (the calib's world up) breaks a tie.
+    Studio cameras are mounted level (no roll), so their x axes are horizontal and up is
+    the direction perpendicular to all of them (least squares), turned to agree with the
+    cameras' image up (-y axes). If the cameras are rolled by more than ~5 deg on average,
+    the normal of the ring's plane is used when the centres are planar; otherwise the
+    mean image up. ``hint`` (the calib's world up) only breaks ties.
     """
-    centers = np.array([c.center for c in cameras])
     image_up = -np.mean([c.R[1] for c in cameras], axis=0)
     if np.linalg.norm(image_up) < 1e-6:
         image_up = np.asarray(hint, float)
     image_up = image_up / np.linalg.norm(image_up)
+    if len(cameras) >= 2:
+        _, s, vt = np.linalg.svd(np.array([c.R[0] for c in cameras]))
+        if s[1] > 0.3 and s[2] / np.sqrt(len(cameras)) < np.sin(np.radians(5)):
+            up = vt[2] if vt[2] @ image_up >= 0 else -vt[2]
+            return up, "direction perpendicular to the (level) cameras' x axes"
     if len(cameras) >= 3:
+        centers = np.array([c.center for c in cameras])
         _, s, vt = np.linalg.svd(centers - centers.mean(0))
-        normal = vt[2]
-        if s[1] > 1e-6 and s[2] < 0.5 * s[1]:  # planar enough to trust
-            normal = normal if normal @ image_up >= 0 else -normal
-            return normal, "normal of the camera ring's plane"
+        if s[1] > 1e-6 and s[2] < 0.2 * s[1]:
+            up = vt[2] if vt[2] @ image_up >= 0 else -vt[2]
+            return up, "normal of the camera ring's plane"
     return image_up, "mean image-up direction of the cameras"
 
 

@@ -6,6 +6,7 @@ Every epoch writes ``<out>`` (the best weights so far, small, for shipping) and
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -30,7 +31,9 @@ class TrainSettings:
     val_fraction: float = 0.1
     max_train: int = 0          # use at most this many training entries (0 = all)
     max_steps: int = 0          # stop after this many optimiser steps in total (0 = no limit)
+    epoch_size: int = 0         # entries per epoch, a fresh random subset each time (0 = all)
     flip: bool = True
+    reload: bool = True         # re-read the shards every epoch (a dataset still being generated grows)
     seed: int = 0
     device: str = "cpu"
     threads: int = 2
@@ -51,11 +54,20 @@ def last_path(out) -> Path:
     return out.with_name(out.stem + ".last.pt")
 
 
-def split_validation(n: int, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """(train indices, validation indices) of ``n`` entries, a seeded ``fraction`` for validation."""
-    perm = np.random.default_rng(seed).permutation(n)
-    k = max(1, int(round(n * fraction))) if n > 1 else 0
-    return np.sort(perm[k:]), np.sort(perm[:k])
+def split_validation(shard, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """(train indices, validation indices) from entries' shard indices ``shard`` (K,).
+
+    Whole shards are held out (every round(1 / fraction)-th, starting with shard 0), so
+    the views of one pose never straddle the split and the split stays the same while
+    a dataset is still being generated. With a single shard, a tenth of its entries.
+    """
+    shard = np.asarray(shard)
+    if len(np.unique(shard)) == 1:
+        k = max(1, int(round(len(shard) * fraction))) if len(shard) > 1 else 0
+        return np.arange(k, len(shard)), np.arange(k)
+    every = max(1, int(round(1 / fraction)))
+    val = shard % every == 0
+    return np.flatnonzero(~val), np.flatnonzero(val)
 
 
 def _torch_setup(s: TrainSettings):
@@ -85,6 +97,19 @@ def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str)
     return total / max(count, 1)
 
 
+def _load_train(data_root, cfg: ModelConfig, s: TrainSettings):
+    """(split, train indices, validation indices) of ``data_root``'s train split."""
+    from studio.synth.dataset import load_split
+
+    split = load_split(data_root, "train")
+    if split.n != cfg.n:
+        raise InputError(f"{data_root}: dataset is N = {split.n} but the model is N = {cfg.n}")
+    tr_idx, va_idx = split_validation(split.arrays["shard"], s.val_fraction)
+    if s.max_train:
+        tr_idx = tr_idx[: s.max_train]
+    return split, tr_idx, va_idx
+
+
 def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
     from studio.console import info
 
@@ -106,15 +131,9 @@ def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
 def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = False) -> TrainState:
     """Train on ``data_root``'s train split (10% held for validation); checkpoints at ``out``."""
     from studio.console import info
-    from studio.synth.dataset import load_split
 
     torch = _torch_setup(s)
-    split = load_split(data_root, "train")
-    if split.n != cfg.n:
-        raise InputError(f"{data_root}: dataset is N = {split.n} but the model is N = {cfg.n}")
-    tr_idx, va_idx = split_validation(len(split), s.val_fraction, s.seed)
-    if s.max_train:
-        tr_idx = tr_idx[: s.max_train]
+    split, tr_idx, va_idx = _load_train(data_root, cfg, s)
     model = build_model(cfg).to(s.device)
     opt = torch.optim.Adam(model.parameters(), lr=s.lr)
     state = TrainState()
@@ -122,14 +141,18 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
         state = _resume(last_path(out), model, opt, cfg, s)
     info(f"training on {len(tr_idx)} entries, validating on {len(va_idx)} "
          f"({sum(p.numel() for p in model.parameters()):,} parameters, device {s.device})")
-    meta = {"data": str(data_root), "settings": asdict(s)}
+    dcfg = json.loads((Path(data_root) / "dataset.json").read_text())["config"]
+    meta = {"data": str(data_root), "settings": asdict(s), "pad": dcfg["pad"], "dataset": dcfg}
     while state.epoch < s.epochs and state.bad_epochs < s.patience:
         if s.max_steps and state.step >= s.max_steps:
             break
         t0 = time.perf_counter()
+        if s.reload and state.epoch:
+            split, tr_idx, va_idx = _load_train(data_root, cfg, s)  # pick up shards written meanwhile
         train_loss = _run_epoch(model, opt, split, tr_idx, cfg, s, state)
         val = evaluate_loss(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device)
         _update_state(state, val, train_loss, time.perf_counter() - t0, s.min_rel_improvement)
+        state.history[-1].update(n_train=int(len(tr_idx)), n_val=int(len(va_idx)))
         if state.best_epoch == state.epoch:
             save_checkpoint(out, model, cfg, meta={**meta, "epoch": state.epoch, "val_l1": val,
                                                    "history": state.history})
@@ -137,7 +160,7 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
         save_checkpoint(last_path(out), model, cfg, meta=meta,
                         train_state={"state": asdict(state), "optimizer": opt.state_dict()})
         h = state.history[-1]
-        info(f"epoch {h['epoch']}: train L1 {h['train_l1']:.4f}, val L1 {h['val_l1']:.4f} "
+        info(f"epoch {h['epoch']} ({h['n_train']} entries): train L1 {h['train_l1']:.4f}, val L1 {h['val_l1']:.4f} "
              f"(best {state.best_val:.4f} at epoch {state.best_epoch}), {h['seconds']:.0f} s")
     if state.bad_epochs >= s.patience:
         info(f"early stop: no {s.min_rel_improvement:.0%} improvement for {s.patience} epochs")
@@ -164,6 +187,8 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
 
     rng = np.random.default_rng([s.seed, state.epoch])
     order = rng.permutation(tr_idx)
+    if s.epoch_size:
+        order = order[: s.epoch_size]
     batches = [np.sort(order[i:i + s.batch_size]) for i in range(0, len(order), s.batch_size)]
     if s.max_steps:
         batches = batches[: max(0, s.max_steps - state.step)]
@@ -178,5 +203,5 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
         loss.backward()
         opt.step()
         state.step += 1
-        total += float(loss) * len(b)
+        total += float(loss.detach()) * len(b)
     return total / max(sum(len(b) for b in batches), 1)

@@ -43,7 +43,11 @@ class FrameState:
 
 
 class ShadowScene:
-    """A bpy scene for one camera, layout and set of lights (see module doc)."""
+    """A bpy scene for one camera, layout and set of lights (see module doc).
+
+    Building one resets Blender to factory settings, so only one ShadowScene is alive
+    at a time; build it once and update it per frame.
+    """
 
     def __init__(self, camera: Camera, layout: Layout, lights: list[LightSpec], *,
                  samples: int = 16, denoise: bool = True, seed: int = 0, texture_size: int = 128,

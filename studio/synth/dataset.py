@@ -62,6 +62,45 @@ class CharacterSource(Protocol):
     def character(self, body_id: str, motion: str) -> PosedCharacter: ...
 
 
+class MakeHumanSource:
+    """Bodies and motions from :mod:`studio.synth.makehuman` (characters cached, ~10 MB each)."""
+
+    def __init__(self, cache_size: int = 16, perturb_deg: float = 4.0):
+        import functools
+
+        self._make = functools.lru_cache(maxsize=cache_size)(self._build)
+        self.perturb_deg = perturb_deg
+
+    def body_ids(self) -> list[str]:
+        from studio.synth.makehuman import body_ids
+
+        return list(body_ids())
+
+    def motion_names(self) -> list[str]:
+        from studio.synth.makehuman import motion_names
+
+        return list(motion_names())
+
+    def _build(self, body_id: str, motion: str):
+        from studio.synth.makehuman import MakeHumanCharacter, body_params
+
+        return MakeHumanCharacter(body_params(body_id), motion)
+
+    def character(self, body_id: str, motion: str) -> PosedCharacter:
+        return _PerturbedPose(self._make(body_id, motion), self.perturb_deg)
+
+
+class _PerturbedPose:
+    """A MakeHuman character posed at fractional frames with random joint perturbations."""
+
+    def __init__(self, char, sigma_deg: float):
+        self.char, self.sigma = char, sigma_deg
+        self.faces, self.n_frames = char.faces, char.n_frames
+
+    def pose(self, frame: float, rng: np.random.Generator) -> np.ndarray:
+        return self.char.pose_vertices(frame, self.char.random_perturbation(rng, self.sigma))
+
+
 @dataclass(frozen=True)
 class DatasetConfig:
     """How a dataset is sampled (stored in dataset.json)."""
@@ -73,12 +112,12 @@ class DatasetConfig:
     height: tuple[float, float] = (1.75, 3.5)
     margin: tuple[float, float] = (1.1, 1.8)
     distortion_fraction: float = 0.5
-    poses_per_character: int = 8
+    poses_per_character: int = 16
     views_per_pose: int = 4
     shard_size: int = 512
     seed: int = 0
     test_bodies: tuple[str, ...] = ()
-    test_motions: tuple[str, ...] = ()
+    test_motions: tuple[str, ...] = ("cmu_16_27_fastwalk_turn", "cmu_35_01_walk")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -219,9 +258,26 @@ def split_ids(ids: list[str], chosen: tuple[str, ...], every: int) -> tuple[list
     return train, test
 
 
+def _shard_path(out: Path, split: str, index: int) -> Path:
+    return out / split / f"shard_{index:05d}.npz"
+
+
+def _write_shard(out: Path, source, cfg: DatasetConfig, desc: dict, split: str, index: int, size: int) -> int:
+    """Generate and atomically write one shard (``source`` None: MakeHuman, for worker processes)."""
+    d = desc["splits"][split]
+    arrays = generate_shard(source or MakeHumanSource(), cfg, split, index, d["bodies"], d["motions"], size)
+    with atomic_path(_shard_path(out, split, index), force=True) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+    return size
+
+
 def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: int, n_test: int,
-                     force: bool = False) -> dict:
-    """Write (or resume) a dataset of ``n_train`` + ``n_test`` entries to ``out``; return its description."""
+                     force: bool = False, workers: int = 1) -> dict:
+    """Write (or resume) a dataset of ``n_train`` + ``n_test`` entries to ``out``; return its description.
+
+    ``workers`` > 1 generates shards in parallel processes (MakeHuman source only).
+    """
     from studio.console import info, progress
 
     out = Path(out)
@@ -240,16 +296,17 @@ def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: 
     t0, made = time.perf_counter(), 0
     jobs = [(s, i, min(cfg.shard_size, d["n"] - i * cfg.shard_size))
             for s, d in desc["splits"].items() for i in range(-(-d["n"] // cfg.shard_size))]
-    for split, index, size in progress(jobs, description="dataset shards"):
-        path = out / split / f"shard_{index:05d}.npz"
-        if path.exists() and not force:
-            continue
-        d = desc["splits"][split]
-        arrays = generate_shard(source, cfg, split, index, d["bodies"], d["motions"], size)
-        with atomic_path(path, force=True) as tmp:
-            with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-        made += size
+    todo = [(s, i, k) for s, i, k in jobs if force or not _shard_path(out, s, i).exists()]
+    if workers > 1 and len(todo) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers) as pool:
+            futures = [pool.submit(_write_shard, out, None, cfg, desc, *job) for job in todo]
+            for f in progress(futures, total=len(futures), description="dataset shards"):
+                made += f.result()
+    else:
+        for job in progress(todo, total=len(todo), description="dataset shards"):
+            made += _write_shard(out, source, cfg, desc, *job)
     dt = time.perf_counter() - t0
     if made:
         info(f"generated {made} entries in {dt:.1f} s ({made / dt:.1f} entries/s)")
@@ -269,7 +326,7 @@ class Split:
     n: int = 128
 
     def __len__(self) -> int:
-        return len(self.arrays["theta"])
+        return len(self.arrays["shard"])
 
     def masks(self, key: str, idx) -> np.ndarray:
         """(K, N, N) bool ``canon`` / ``shadow`` / ``illum`` masks of entries ``idx``."""
@@ -277,7 +334,10 @@ class Split:
 
 
 def load_split(root, split: str, keys: tuple[str, ...] | None = None) -> Split:
-    """Read every shard of ``split`` under ``root`` (``keys`` limits which arrays are kept)."""
+    """Read every shard of ``split`` under ``root`` (``keys`` limits which arrays are kept).
+
+    ``arrays["shard"]`` (K,) gives each entry's shard index.
+    """
     root = Path(root)
     meta = root / "dataset.json"
     if not meta.is_file():
@@ -295,6 +355,7 @@ def load_split(root, split: str, keys: tuple[str, ...] | None = None) -> Split:
                 for k in z.files:
                     if keys is None or k in keys:
                         parts.setdefault(k, []).append(z[k])
+                parts.setdefault("shard", []).append(np.full(len(z["theta"]), int(p.stem.split("_")[1])))
         except (OSError, ValueError) as e:
             raise InputError(f"{p}: unreadable shard ({e})") from None
     arrays = {k: (np.concatenate(v) if v[0].ndim else v[0]) for k, v in parts.items()}

@@ -178,6 +178,7 @@ class GltfCharacter:
         self.name, path, asset = resolve_gltf(character)
         self.scene, objs, actions = _import_into_new_scene(path, f"studio:{self.name}")
         # a second import of the same file names its actions "Walking.001": key by the base name
+        self._motion_names = sorted(re.sub(r"\.\d{3}$", "", a.name) for a in actions)
         self._actions = {re.sub(r"\.\d{3}$", "", a.name).lower(): a for a in actions}
         self._animated = _animated_ids(objs)
         self._meshes = sorted((o for o in objs if o.type == "MESH" and not o.hide_render
@@ -203,7 +204,7 @@ class GltfCharacter:
         aliases = {k.lower(): v for k, v in (asset.aliases if asset else {}).items()}
         key = aliases.get(name.lower(), name).lower()
         if key not in self._actions:
-            names = sorted(set(self._actions) | set(aliases))
+            names = self._motion_names + sorted(set(asset.aliases if asset else ()))
             raise InputError(f"character {self.name}: no motion {name!r} (it has {', '.join(names)})")
         return self._actions[key]
 
@@ -211,7 +212,7 @@ class GltfCharacter:
         if not motion:  # a user's file without a default: its first action
             if not self._actions:
                 raise InputError(f"character {self.name}: the glTF file has no animation")
-            motion = sorted(self._actions)[0]
+            motion = self._motion_names[0]
         act = self._action(motion, asset)
         _assign_action(act, self._animated)
         f0, f1 = act.frame_range

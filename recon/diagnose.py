@@ -1,0 +1,72 @@
+"""Which camera disagrees most: for an empty or suspicious hull, tell the user where to look.
+
+For each camera, carve a coarse hull from all the *other* cameras and measure how much of
+this camera's mask that hull covers when projected into it. A camera whose calibration or
+masks are wrong is the one whose mask the others' hull covers least.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import InputError
+
+COARSE = 40
+
+
+def projected_cover(points, voxel_size: float, camera: Camera) -> np.ndarray:
+    """(N, 3) world voxel centres -> (H, W) bool: the pixels they cover in ``camera`` (discs of a voxel)."""
+    import cv2
+
+    w, h = camera.image_size
+    out = np.zeros((h, w), np.uint8)
+    if len(points) == 0:
+        return out.astype(bool)
+    uv, z = camera.project_with_depth(points)
+    ok = camera.in_image(uv) & (z > 1e-6)
+    if not ok.any():
+        return out.astype(bool)
+    ij = np.floor(uv[ok] + 0.5).astype(int)
+    out[ij[:, 1], ij[:, 0]] = 1
+    r = int(np.ceil(np.median(voxel_size * camera.K[0, 0] / z[ok])))
+    if r > 0:
+        out = cv2.dilate(out, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    return out.astype(bool)
+
+
+def mask_coverage(cameras: list[Camera], masks, outside: str = "keep", resolution: int = COARSE) -> dict[str, float]:
+    """Camera name -> fraction of its mask covered by the hull carved from the other cameras."""
+    from recon.bounds import frustum_bounds
+    from recon.carve import carve
+    from recon.grid import Grid
+
+    cover = {}
+    for k, (cam, m) in enumerate(zip(cameras, masks)):
+        others = [c for i, c in enumerate(cameras) if i != k]
+        other_masks = [x for i, x in enumerate(masks) if i != k]
+        m = np.asarray(m, bool)
+        if not others or not m.any():
+            cover[cam.name] = 0.0
+            continue
+        try:
+            grid = Grid.from_box(*frustum_bounds(others, other_masks), resolution)
+        except InputError:
+            cover[cam.name] = float("nan")  # the others disagree among themselves
+            continue
+        hull = carve(others, other_masks, grid, outside)
+        proj = projected_cover(hull.points(), grid.voxel_size, cam)
+        cover[cam.name] = float((proj & m).sum() / m.sum())
+    return cover
+
+
+def worst_camera(cameras: list[Camera], masks, outside: str = "keep") -> str:
+    """One line naming the camera that disagrees most with the others, with every camera's coverage."""
+    cover = mask_coverage(cameras, masks, outside)
+    finite = {n: c for n, c in cover.items() if np.isfinite(c)}
+    if not finite:
+        return "no camera could be singled out (every subset of cameras disagrees)"
+    worst = min(finite, key=finite.get)
+    listing = ", ".join(f"{n} {100 * c:.0f}%" for n, c in sorted(cover.items(), key=lambda kv: kv[1]))
+    return (f"camera {worst!r} disagrees most: the hull carved from the other cameras covers only "
+            f"{100 * finite[worst]:.0f}% of its mask (coverage per camera: {listing})")

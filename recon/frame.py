@@ -1,0 +1,98 @@
+"""One frame of the multi-camera pipeline: masks -> bounds -> carved hull -> mesh -> g, h.
+
+Bad input stops with a one-line :class:`InputError`: an empty mask names its camera; a
+hull that comes out empty (or frusta that do not meet) names the camera that disagrees
+most (:mod:`recon.diagnose`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import InputError
+from calib.plane import Plane
+from recon.bounds import frustum_bounds
+from recon.carve import Hull, carve
+from recon.diagnose import worst_camera
+from recon.grid import Grid
+from recon.mesh import Mesh, hull_mesh
+from recon.subject import CONTACT_TOL, subject_root
+
+
+@dataclass(frozen=True)
+class HullOptions:
+    """Attributes:
+        resolution: R for an R^3-equivalent grid over the bounds (ignored if voxel_size > 0).
+        voxel_size: metres; 0 to use ``resolution``.
+        outside: "keep" or "carve" voxels outside a camera's image.
+        sample: "center" or "corners" (see :mod:`recon.carve`).
+        smooth: Taubin iterations.
+        budget: triangle budget (0: no decimation).
+    """
+
+    resolution: int = 128
+    voxel_size: float = 0.0
+    outside: str = "keep"
+    sample: str = "center"
+    smooth: int = 10
+    budget: int = 0
+
+
+@dataclass(eq=False)
+class FrameHull:
+    """Attributes:
+        hull: the carved voxels.
+        mesh: the cleaned mesh (world).
+        g: (3,) world floor contact point; h: height in metres.
+        ms: stage -> milliseconds (bounds, carve, mesh).
+    """
+
+    hull: Hull
+    mesh: Mesh
+    g: np.ndarray
+    h: float
+    ms: dict[str, float] = field(default_factory=dict)
+
+
+def check_masks(cameras: list[Camera], masks, where: str = "") -> None:
+    """One-line InputError for a mask that is empty or the wrong size."""
+    for cam, m in zip(cameras, masks):
+        if np.shape(m) != (cam.height, cam.width):
+            raise InputError(f"{where}camera {cam.name!r}: mask is {np.shape(m)[1::-1]}, calibration says {cam.image_size}")
+        if not np.any(m):
+            raise InputError(f"{where}camera {cam.name!r}: the mask is empty (the subject is not in view); "
+                             "leave the camera out or fix its mask")
+
+
+def carve_frame(cameras: list[Camera], masks, options: HullOptions, floor: Plane | None = None,
+                where: str = "") -> tuple[Hull, dict[str, float]]:
+    """Masks -> hull on a grid fitted to the frusta's intersection; raises with a diagnosis if empty."""
+    check_masks(cameras, masks, where)
+    t0 = time.perf_counter()
+    try:
+        lo, hi = frustum_bounds(cameras, masks, floor)
+    except InputError as e:
+        raise InputError(f"{where}{e}; {worst_camera(cameras, masks, options.outside)}") from None
+    grid = Grid.from_box(lo, hi, options.resolution, options.voxel_size or None)
+    t1 = time.perf_counter()
+    hull = carve(cameras, masks, grid, options.outside, options.sample, floor)
+    t2 = time.perf_counter()
+    if hull.n_voxels == 0:
+        raise InputError(f"{where}the visual hull is empty (the cameras' silhouettes share no volume: "
+                         f"inconsistent calibration or masks?); {worst_camera(cameras, masks, options.outside)}")
+    return hull, {"bounds": 1e3 * (t1 - t0), "carve": 1e3 * (t2 - t1)}
+
+
+def reconstruct_frame(cameras: list[Camera], masks, floor: Plane, options: HullOptions = HullOptions(),
+                      where: str = "") -> FrameHull:
+    """Carve, mesh and measure one frame (``floor`` known or estimated)."""
+    hull, ms = carve_frame(cameras, masks, options, floor, where)
+    t = time.perf_counter()
+    mesh = hull_mesh(hull.occupancy, hull.grid, options.smooth, options.budget)
+    ms["mesh"] = 1e3 * (time.perf_counter() - t)
+    g, h = subject_root(mesh.vertices, floor, max(CONTACT_TOL, 0.5 * hull.grid.voxel_size))
+    return FrameHull(hull, mesh, g, h, ms)

@@ -1,0 +1,114 @@
+"""``studio bench cnn``: CNN inference speed per frame, and achieved GFLOP/s against the matmul peak.
+
+Timings are wall-clock medians over repeats after warm-up, with ``torch.no_grad``.
+The matmul peak is the best of a few square float32 ``torch.mm`` runs on the same
+device and thread count, so "fraction of peak" compares like with like.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from studio.canonical.model import ModelConfig, build_model, count_parameters, forward_flops
+
+
+def _sync(device: str):
+    import torch
+
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def matmul_peak(device: str = "cpu", size: int = 2048, repeats: int = 5) -> float:
+    """Measured float32 matmul throughput in GFLOP/s (best of ``repeats``)."""
+    import torch
+
+    a = torch.randn(size, size, device=device)
+    b = torch.randn(size, size, device=device)
+    a @ b
+    _sync(device)
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        a @ b
+        _sync(device)
+        best = min(best, time.perf_counter() - t)
+    return 2 * size ** 3 / best / 1e9
+
+
+def time_model(cfg: ModelConfig, batch: int, device: str = "cpu", repeats: int = 10, warmup: int = 2) -> dict:
+    """Median ms per batch and per frame of one forward pass of ``cfg`` at ``batch``."""
+    import torch
+
+    model = build_model(cfg).to(device).eval()
+    x = torch.zeros(batch, cfg.in_channels, cfg.n, cfg.n, device=device)
+    times = []
+    with torch.no_grad():
+        for i in range(warmup + repeats):
+            t = time.perf_counter()
+            model(x)
+            _sync(device)
+            if i >= warmup:
+                times.append(time.perf_counter() - t)
+    ms = float(np.median(times) * 1000)
+    flops = forward_flops(cfg) * batch
+    return {"n": cfg.n, "batch": batch, "ms_per_batch": ms, "ms_per_frame": ms / batch,
+            "gflops_per_frame": flops / batch / 1e9, "achieved_gflops": flops / (ms / 1000) / 1e9}
+
+
+def default_models() -> dict[str, ModelConfig]:
+    """The configurations the benchmark times: ours and the paper layout, dense and separable."""
+    return {
+        "ours-128": ModelConfig(n=128, n_down=3, latent_kernel=7, skips=True),
+        "ours-128-separable": ModelConfig(n=128, n_down=3, latent_kernel=7, skips=True, separable=True),
+        "paper-128": ModelConfig.paper(128),
+        "ours-256": ModelConfig(n=256, n_down=4, latent_kernel=7, skips=True),
+        "paper-256": ModelConfig.paper(256),
+        "paper-256-separable": ModelConfig.paper(256, separable=True),
+    }
+
+
+def run_bench(models: dict[str, ModelConfig], batches=(1, 8), device: str = "cpu", repeats: int = 10) -> dict:
+    """Time every model at every batch size; returns a JSON-ready dict."""
+    from studio.console import progress
+
+    peak = matmul_peak(device)
+    rows = []
+    jobs = [(name, cfg, b) for name, cfg in models.items() for b in batches]
+    for name, cfg, b in progress(jobs, total=len(jobs), description="bench cnn"):
+        r = time_model(cfg, b, device, repeats)
+        r.update({"model": name, "params": count_parameters(build_model(cfg)),
+                  "fraction_of_peak": r["achieved_gflops"] / peak, "config": cfg.to_dict()})
+        rows.append(r)
+    return {"device": device, "matmul_peak_gflops": peak, "results": rows}
+
+
+def bench_chart(result: dict, path) -> None:
+    """Bar chart of ms/frame per model and batch size."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from calib.fileio import atomic_path
+
+    rows = result["results"]
+    names = list(dict.fromkeys(r["model"] for r in rows))
+    batches = sorted({r["batch"] for r in rows})
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    width = 0.8 / len(batches)
+    for j, b in enumerate(batches):
+        vals = [next((r["ms_per_frame"] for r in rows if r["model"] == n and r["batch"] == b), np.nan)
+                for n in names]
+        ax.bar(np.arange(len(names)) + j * width, vals, width, label=f"batch {b}")
+    ax.set_xticks(np.arange(len(names)) + width * (len(batches) - 1) / 2, names, rotation=20, ha="right")
+    ax.set_ylabel("ms / frame")
+    ax.set_title(f"CNN inference on {result['device']} (matmul peak {result['matmul_peak_gflops']:.0f} GFLOP/s)")
+    ax.legend()
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    with atomic_path(path, force=True) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)

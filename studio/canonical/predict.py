@@ -1,0 +1,77 @@
+"""Run-time use of the CNN: one camera's mask + lights -> canonical shadows (what ``studio process`` calls).
+
+The shipped weights live in ``studio/weights/`` and load with no network.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.plane import Plane
+from calib.virtual import DEFAULT_PAD, CanonicalFrame
+
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
+DEFAULT_WEIGHTS = WEIGHTS_DIR / "shadow_cnn_128.pt"
+
+
+@dataclass
+class CanonicalPrediction:
+    """The CNN's output for one frame.
+
+    Attributes:
+        frame: the canonical frame from this camera's g and h.
+        canonical_mask: (N, N) float32 in [0, 1], the input mask on the segmentation plane.
+        shadows: (K, N, N) float32 occupancy in [0, 1], one per light (canonical shadow planes).
+        lights: (K, 3) float, world.
+        theta: (K,) camera-light planar angles in degrees.
+    """
+
+    frame: CanonicalFrame
+    canonical_mask: np.ndarray
+    shadows: np.ndarray
+    lights: np.ndarray
+    theta: np.ndarray
+
+
+class ShadowPredictor:
+    """A loaded CNN; ``predict`` canonicalises a mask and predicts the shadow for each light."""
+
+    def __init__(self, checkpoint=None, device: str = "cpu", pad: float = DEFAULT_PAD):
+        from calib.errors import InputError
+        from studio.canonical.checkpoint import load_model
+
+        path = Path(checkpoint) if checkpoint else DEFAULT_WEIGHTS
+        if not path.is_file():
+            raise InputError(f"{path}: CNN weights not found" + (
+                "" if checkpoint else " (the shipped model is missing; pass --checkpoint)"))
+        self.model, self.cfg, blob = load_model(path, device=device)
+        self.device, self.pad, self.path = device, float(blob.get("meta", {}).get("pad", pad)), path
+
+    @property
+    def n(self) -> int:
+        return self.cfg.n
+
+    def predict(self, mask, camera: Camera, lights, floor: Plane | None = None, up=None,
+                source: str = "mask") -> CanonicalPrediction:
+        """(H, W) mask of ``camera`` and ``lights`` (K, 3) world -> canonical shadows."""
+        import torch
+
+        from studio.canonical.canonicalize import canonical_mask, estimate_subject
+        from studio.canonical.illumination import light_geometry
+        from studio.canonical.inputs import live_inputs, to_occupancy
+
+        floor = floor or Plane.floor()
+        est = estimate_subject(mask, camera, floor, up, source=source)
+        frame = CanonicalFrame(est.g, est.h, n=self.n, pad=self.pad, up=floor.normal if up is None else up)
+        canon = canonical_mask(mask, camera, frame)
+        lights = np.asarray(lights, float).reshape(-1, 3)
+        geoms = [light_geometry(L, camera.center, frame.center, frame.up) for L in lights]
+        x = np.stack([live_inputs(canon >= 0.5, g, self.n, self.cfg.illumination) for g in geoms])
+        with torch.no_grad():
+            y = self.model(torch.from_numpy(x).to(self.device)).cpu().numpy()[:, 0]
+        return CanonicalPrediction(frame, canon, to_occupancy(y), lights,
+                                   np.array([g.theta for g in geoms]))

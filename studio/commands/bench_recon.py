@@ -1,0 +1,273 @@
+"""``studio bench recon`` (carving speed vs open3d) and ``studio bench recon-accuracy`` (hull vs truth).
+
+Both synthesise their sequences with :mod:`studio.synth` (as ``studio synth sequence``
+does) in a temporary folder, or read one given with ``--seq``.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from studio.cliargs import Command, arg
+
+
+@dataclass
+class BenchReconConfig:
+    out: Path = arg("output JSON (a .png chart is written beside it)", default=Path("docs/bench/recon.json"))
+    seq: Path | None = arg("an existing sequence (default: synthesise one with 16 cameras)", default=None)
+    character: str = arg("character for the synthetic sequence", default="CesiumMan")
+    frames: int = arg("frames to time (ours: median over them; open3d: the first)", default=3)
+    resolutions: list[int] = arg("R^3-equivalent resolutions", default_factory=lambda: [64, 128, 256])
+    cameras: list[int] = arg("camera counts (evenly spaced subsets of the sequence's ring)",
+                             default_factory=lambda: [4, 8, 16])
+    size: str = arg("image size WxH of the synthetic masks", default="640x480")
+    repeats: int = arg("timing repeats per frame (best is kept)", default=3)
+    force: bool = arg("overwrite the JSON and chart", default=True)
+
+
+@dataclass
+class BenchAccuracyConfig:
+    out: Path = arg("output JSON (a .png chart is written beside it)",
+                    default=Path("docs/bench/recon_accuracy.json"))
+    characters: list[str] = arg("character[:motion] specs", default_factory=lambda: [
+        "CesiumMan", "RobotExpressive:Walking", "RobotExpressive:Dance"])
+    frames: int = arg("frames per sequence", default=30)
+    cameras: list[int] = arg("camera counts (evenly spaced subsets of a 16-camera ring)",
+                             default_factory=lambda: [4, 8, 16])
+    resolution: int = arg("R^3-equivalent resolution", default=128)
+    lights: int = arg("random lights per frame", default=8)
+    size: str = arg("image size WxH of the synthetic masks", default="640x480")
+    texture_size: int = arg("canonical shadow size N", default=128)
+    seed: int = arg("seed for the lights", default=0)
+    force: bool = arg("overwrite the JSON and chart", default=True)
+
+
+def synth_sequence(folder: Path, character: str, frames: int, n_cameras: int, size: str) -> Path:
+    """Write a masks-only synthetic sequence (``character`` may be 'name:motion') into ``folder``."""
+    from studio.commands.synth import parse_size
+    from studio.synth.characters import make_character
+    from studio.synth.ring import RingSpec
+    from studio.synth.sequence import SequenceSpec, write_sequence
+
+    name, _, motion = character.partition(":")
+    spec = SequenceSpec(frames=frames, ring=RingSpec(n=n_cameras, image_size=parse_size(size)), rgb_cameras=())
+    write_sequence(folder, make_character(name, motion or None), spec)
+    return folder
+
+
+def subset(names: list[str], n: int) -> list[str]:
+    """``n`` evenly spaced names of a ring."""
+    if n >= len(names):
+        return list(names)
+    return [names[i] for i in np.linspace(0, len(names), n, endpoint=False).astype(int)]
+
+
+def _time(fn, repeats: int):
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return 1e3 * best, out
+
+
+def _speed_case(seq, names, frames, res, repeats):
+    from recon.bounds import frustum_bounds
+    from recon.carve import carve
+    from recon.grid import Grid
+    from recon.reference import occupancy_iou, open3d_carve
+
+    cams = [seq.rig[n] for n in names]
+    rows = {"ours_center_ms": [], "ours_corners_ms": [], "bounds_ms": []}
+    for k, f in enumerate(frames):
+        masks = [seq.mask(n, f) for n in names]
+        tb, (lo, hi) = _time(lambda: frustum_bounds(cams, masks), 1)
+        grid = Grid.from_box(lo, hi, res)
+        tc, center = _time(lambda: carve(cams, masks, grid, sample="center"), repeats)
+        tk, corners = _time(lambda: carve(cams, masks, grid, sample="corners"), repeats)
+        rows["bounds_ms"].append(tb)
+        rows["ours_center_ms"].append(tc)
+        rows["ours_corners_ms"].append(tk)
+        if k == 0:
+            to, ref = _time(lambda: open3d_carve(cams, masks, grid), 1)
+            first = {"open3d_ms": to, "iou_corners_vs_open3d": occupancy_iou(corners.occupancy, ref),
+                     "iou_center_vs_open3d": occupancy_iou(center.occupancy, ref), "dims": list(grid.dims),
+                     "voxel_size_m": grid.voxel_size, "n_voxels_open3d": int(ref.sum()),
+                     "n_voxels_corners": corners.n_voxels, "n_voxels_center": center.n_voxels}
+    out = {k: float(np.median(v)) for k, v in rows.items()}
+    out.update(first)
+    out["speedup_corners"] = out["open3d_ms"] / out["ours_corners_ms"]
+    out["speedup_center"] = out["open3d_ms"] / out["ours_center_ms"]
+    return out
+
+
+def _warm_up(seq, frame):
+    """Import and run both carvers once, so that no timing includes a first-call cost."""
+    from recon.carve import carve
+    from recon.grid import Grid
+    from recon.reference import open3d_carve
+
+    names = seq.names[:2]
+    cams, masks = [seq.rig[n] for n in names], [seq.mask(n, frame) for n in names]
+    grid = Grid.from_box([-1, -1, 0], [1, 1, 2], 16)
+    carve(cams, masks, grid)
+    open3d_carve(cams, masks, grid)
+
+
+def run_bench_recon(cfg: BenchReconConfig) -> dict:
+    from calib.fileio import check_writable, write_json_atomic
+    from studio.console import info, progress
+    from studio.sequence import open_sequence
+
+    check_writable(cfg.out, cfg.force)
+    with tempfile.TemporaryDirectory() as tmp:
+        root = cfg.seq or synth_sequence(Path(tmp) / "seq", cfg.character, cfg.frames, max(cfg.cameras), cfg.size)
+        seq = open_sequence(root)
+        frames = seq.frames[: cfg.frames]
+        _warm_up(seq, frames[0])
+        cases = [(n, r) for n in cfg.cameras for r in cfg.resolutions]
+        results = []
+        for n, r in progress(cases, total=len(cases), description="bench recon"):
+            row = {"cameras": n, "resolution": r}
+            row.update(_speed_case(seq, subset(seq.names, n), frames, r, cfg.repeats))
+            results.append(row)
+            info(f"{n} cameras, {r}^3: ours {row['ours_center_ms']:.1f} ms (centre) / {row['ours_corners_ms']:.1f} ms "
+                 f"(corners), open3d {row['open3d_ms']:.0f} ms -> x{row['speedup_corners']:.1f}, "
+                 f"IoU {row['iou_corners_vs_open3d']:.4f}")
+    doc = {"command": "studio bench recon " + " ".join(f"--{k} {v}" for k, v in
+                                                        [("frames", cfg.frames), ("size", cfg.size)]),
+           "sequence": str(cfg.seq) if cfg.seq else f"synthetic {cfg.character}, {max(cfg.cameras)}-camera ring",
+           "image_size": list(seq.rig[seq.names[0]].image_size), "frames": len(frames), "results": results}
+    write_json_atomic(cfg.out, doc)
+    _speed_chart(results, cfg.out.with_suffix(".png"))
+    info(f"wrote {cfg.out} and {cfg.out.with_suffix('.png')}")
+    return doc
+
+
+def _speed_chart(results, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    for n in sorted({r["cameras"] for r in results}):
+        rs = [r for r in results if r["cameras"] == n]
+        x = [r["resolution"] for r in rs]
+        line, = a.plot(x, [r["ours_corners_ms"] for r in rs], "o-", label=f"ours, {n} cams")
+        a.plot(x, [r["open3d_ms"] for r in rs], "s--", color=line.get_color(), label=f"open3d, {n} cams")
+        b.plot(x, [r["speedup_corners"] for r in rs], "o-", color=line.get_color(), label=f"{n} cams")
+    a.set(xscale="log", yscale="log", xlabel="R (R^3-equivalent grid)", ylabel="ms per frame",
+          title="visual hull carving (same rule as open3d)")
+    a.set_xticks(sorted({r["resolution"] for r in results}), [str(r) for r in sorted({r["resolution"] for r in results})])
+    b.axhline(20, color="grey", lw=0.8, ls=":")
+    b.set(xscale="log", xlabel="R", ylabel="speed-up over open3d carve_silhouette", title="speed-up")
+    b.set_xticks(sorted({r["resolution"] for r in results}), [str(r) for r in sorted({r["resolution"] for r in results})])
+    from matplotlib.ticker import NullFormatter
+
+    for ax in (a, b):
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    a.legend(fontsize=7)
+    b.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def random_lights(center, n: int, rng) -> np.ndarray:
+    """(n, 3) world point lights around ``center``: azimuth uniform, elevation 20-70 deg, 2-5 m away."""
+    az = rng.uniform(0, 2 * np.pi, n)
+    el = np.radians(rng.uniform(20, 70, n))
+    d = rng.uniform(2.0, 5.0, n)
+    return np.asarray(center) + d[:, None] * np.c_[np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]
+
+
+def _accuracy_frame(seq, names, frame, res, lights, n_tex):
+    from calib.virtual import CanonicalFrame
+    from recon.frame import HullOptions, reconstruct_frame
+    from recon.shadow import canonical_shadow
+
+    cams = [seq.rig[n] for n in names]
+    r = reconstruct_frame(cams, [seq.mask(n, frame) for n in names], seq.rig.floor_or_default(),
+                          HullOptions(resolution=res))
+    tv, tf = seq.truth.mesh(frame)
+    cf = CanonicalFrame(r.g, r.h, n=n_tex, up=seq.rig.floor_or_default().normal)
+    ious = []
+    for L in lights:
+        a = canonical_shadow(r.mesh.vertices, r.mesh.faces, cf, L)
+        b = canonical_shadow(tv, tf, cf, L)
+        ious.append((a & b).sum() / max(1, (a | b).sum()))
+    g_err = float(np.linalg.norm(r.g - seq.truth.g(frame)))
+    h_err = float(abs(r.h - seq.truth.h(frame)) / seq.truth.h(frame))
+    return float(np.mean(ious)), g_err, h_err, r.ms["carve"]
+
+
+def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
+    from calib.fileio import check_writable, write_json_atomic
+    from studio.console import info, progress
+    from studio.sequence import open_sequence
+
+    check_writable(cfg.out, cfg.force)
+    rng = np.random.default_rng(cfg.seed)
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for ch in cfg.characters:
+            root = synth_sequence(Path(tmp) / ch.replace(":", "_"), ch, cfg.frames, max(cfg.cameras), cfg.size)
+            seq = open_sequence(root)
+            lights = {f: random_lights(seq.truth.g(f) + [0, 0, 0.5 * seq.truth.h(f)], cfg.lights, rng)
+                      for f in seq.frames}
+            for n in cfg.cameras:
+                names = subset(seq.names, n)
+                rows = [_accuracy_frame(seq, names, f, cfg.resolution, lights[f], cfg.texture_size)
+                        for f in progress(seq.frames, total=len(seq.frames), description=f"{ch}, {n} cams")]
+                iou, g_err, h_err, ms = (np.array(c) for c in zip(*rows))
+                row = {"character": ch, "cameras": n, "frames": len(rows), "shadow_iou_mean": float(iou.mean()),
+                       "shadow_iou_min": float(iou.min()), "g_err_cm_mean": 100 * float(g_err.mean()),
+                       "g_err_cm_max": 100 * float(g_err.max()), "h_err_pct_mean": 100 * float(h_err.mean()),
+                       "h_err_pct_max": 100 * float(h_err.max()), "carve_ms_median": float(np.median(ms))}
+                results.append(row)
+                info(f"{ch}, {n} cams: shadow IoU {row['shadow_iou_mean']:.4f} (min {row['shadow_iou_min']:.4f}), "
+                     f"g {row['g_err_cm_mean']:.1f} cm (max {row['g_err_cm_max']:.1f}), "
+                     f"h {row['h_err_pct_mean']:.2f}% (max {row['h_err_pct_max']:.2f}%)")
+    doc = {"command": f"studio bench recon-accuracy --frames {cfg.frames} --resolution {cfg.resolution} "
+                      f"--lights {cfg.lights} --size {cfg.size}", "results": results}
+    write_json_atomic(cfg.out, doc)
+    _accuracy_chart(results, cfg.out.with_suffix(".png"))
+    info(f"wrote {cfg.out} and {cfg.out.with_suffix('.png')}")
+    return doc
+
+
+def _accuracy_chart(results, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    keys = [("shadow_iou_mean", "hull vs true canonical shadow IoU", 0.95),
+            ("g_err_cm_mean", "g error (cm)", 3.0), ("h_err_pct_mean", "h error (%)", 3.0)]
+    for ax, (key, title, target) in zip(axes, keys):
+        for ch in dict.fromkeys(r["character"] for r in results):
+            rs = [r for r in results if r["character"] == ch]
+            ax.plot([r["cameras"] for r in rs], [r[key] for r in rs], "o-", label=ch)
+        ax.axhline(target, color="grey", ls=":", lw=0.8)
+        ax.set(xlabel="cameras", title=title)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+COMMANDS = [
+    Command(("bench", "recon"), BenchReconConfig, run_bench_recon,
+            help="visual hull carving speed and agreement vs open3d carve_silhouette (JSON + chart)"),
+    Command(("bench", "recon-accuracy"), BenchAccuracyConfig, run_bench_accuracy,
+            help="hull canonical shadows, g and h vs the truth of synthetic sequences (JSON + chart)"),
+]

@@ -1,0 +1,47 @@
+"""``studio synth dataset OUT --n N``: training data for the canonical CNN (MakeHuman bodies, BVH motions)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from calib.errors import InputError
+from studio.cliargs import Command, arg
+
+
+@dataclass
+class SynthDatasetConfig:
+    out: Path = arg("output dataset folder", positional=True)
+    n: int = arg("number of training entries", default=20000)
+    n_test: int = arg("number of held-out test entries (unseen bodies and motions); -1 = n / 10", default=-1)
+    size: int = arg("canonical texture size N", default=128)
+    image_size: list[int] = arg("camera image size W H", default_factory=lambda: [320, 240])
+    pad: float = arg("canonical texture side / subject height", default=1.3)
+    shard_size: int = arg("entries per shard file", default=512)
+    seed: int = arg("random seed (every shard is reproducible from it)", default=0)
+    test_bodies: list[str] = arg("body ids held out for the test split (default: every 5th body)",
+                                 default_factory=list)
+    test_motions: list[str] = arg("motions held out for the test split",
+                                  default_factory=lambda: ["cmu_16_27_fastwalk_turn", "cmu_35_01_walk"])
+    workers: int = arg("parallel worker processes", default=1)
+    force: bool = arg("regenerate shards that already exist", default=False)
+
+
+def run(cfg: SynthDatasetConfig) -> None:
+    from studio.console import info
+    from studio.synth.dataset import DatasetConfig, MakeHumanSource, generate_dataset
+
+    if cfg.n < 1 or cfg.size % 8 or len(cfg.image_size) != 2 or cfg.shard_size < 1:
+        raise InputError("synth dataset: need --n >= 1, --size a multiple of 8, --image-size W H, "
+                         "--shard-size >= 1")
+    n_test = cfg.n // 10 if cfg.n_test < 0 else cfg.n_test
+    dcfg = DatasetConfig(n=cfg.size, pad=cfg.pad, image_size=tuple(cfg.image_size), shard_size=cfg.shard_size,
+                         seed=cfg.seed, test_bodies=tuple(cfg.test_bodies), test_motions=tuple(cfg.test_motions))
+    desc = generate_dataset(cfg.out, MakeHumanSource(), dcfg, cfg.n, max(n_test, 1), force=cfg.force,
+                            workers=cfg.workers)
+    for name, d in desc["splits"].items():
+        info(f"{name}: {d['n']} entries, bodies {', '.join(d['bodies'])}; motions {', '.join(d['motions'])}")
+
+
+COMMANDS = [Command(("synth", "dataset"), SynthDatasetConfig, run,
+                    help="generate canonical-CNN training data (canonical masks, light channels, true shadows)")]

@@ -1,0 +1,61 @@
+"""``studio train DATA --out CKPT``: train the canonical shadow CNN on a ``studio synth dataset`` folder."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from studio.cliargs import Command, arg
+
+
+@dataclass
+class TrainConfig:
+    data: Path = arg("dataset folder (from `studio synth dataset`)", positional=True)
+    out: Path = arg("checkpoint to write (best weights; <stem>.last.pt holds the resumable state)",
+                    default=Path("shadow_cnn.pt"))
+    n_down: int = arg("encoder downsampling blocks (latent side = N / 2^n_down)", default=3)
+    latent_kernel: int = arg("kernel size of the shadow transformation blocks", default=7)
+    latent_channels: int = arg("channels of the shadow transformation blocks", default=64)
+    base_channels: int = arg("channels of the first encoder block", default=16)
+    separable: bool = arg("depthwise-separable large kernels (the efficient variant)", default=False)
+    skips: bool = arg("U-Net skip connections between encoder and decoder", default=False)
+    illumination: Literal["light", "light+camera"] = arg("illumination channel variant", default="light")
+    epochs: int = arg("maximum epochs (early stopping usually ends sooner)", default=60)
+    batch_size: int = arg("batch size", default=16)
+    lr: float = arg("Adam learning rate", default=1e-4)
+    patience: int = arg("early stopping: epochs without a 1%% relative improvement", default=5)
+    max_train: int = arg("use at most this many training entries (0 = all)", default=0)
+    max_steps: int = arg("stop after this many optimiser steps (0 = no limit)", default=0)
+    epoch_size: int = arg("entries per epoch, a fresh random subset each (0 = a full pass)", default=0)
+    device: str = arg("torch device: cpu, cuda, cuda:1", default="cpu")
+    threads: int = arg("CPU threads for torch", default=2)
+    seed: int = arg("random seed (validation split, order, init)", default=0)
+    resume: bool = arg("continue from <stem>.last.pt if it exists", default=False)
+    force: bool = arg("start over even if the checkpoint exists", default=False)
+
+
+def run(cfg: TrainConfig) -> None:
+    from calib.errors import InputError
+    from calib.fileio import check_writable
+    from studio.canonical.model import ModelConfig
+    from studio.canonical.train import TrainSettings, train
+    from studio.synth.dataset import load_split
+
+    if not cfg.resume:
+        check_writable(cfg.out, cfg.force)
+    n = load_split(cfg.data, "train", keys=("theta",)).n
+    try:
+        mcfg = ModelConfig(n=n, in_channels=3 if cfg.illumination == "light+camera" else 2,
+                           base_channels=cfg.base_channels, latent_channels=cfg.latent_channels,
+                           n_down=cfg.n_down, latent_kernel=cfg.latent_kernel, separable=cfg.separable,
+                           skips=cfg.skips, illumination=cfg.illumination)
+    except ValueError as e:
+        raise InputError(f"train: {e}") from None
+    settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,
+                             max_train=cfg.max_train, max_steps=cfg.max_steps, epoch_size=cfg.epoch_size, seed=cfg.seed,
+                             device=cfg.device, threads=cfg.threads)
+    train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume)
+
+
+COMMANDS = [Command(("train",), TrainConfig, run, help="train the canonical shadow CNN (L1, Adam, early stopping)")]

@@ -1,0 +1,105 @@
+"""Carving against analytic shapes: volume, re-projection, outside-image policy, distortion, open3d."""
+
+import numpy as np
+import pytest
+
+from calib.camera import Camera
+from recon.bounds import frustum_bounds
+from recon.carve import carve
+from recon.grid import Grid
+from recon.mesh import hull_mesh
+from recon.raster import rasterize_silhouette
+from recon.shapes import capsule_person, ring_cameras, sphere, sphere_cameras
+
+
+def iou(a, b):
+    return (a & b).sum() / (a | b).sum()
+
+
+@pytest.fixture(scope="module")
+def person():
+    v, f = capsule_person()
+    cams = ring_cameras(8, jitter=0.5, image_size=(320, 240))
+    return v, f, cams, [rasterize_silhouette(v, f, c) for c in cams]
+
+
+def test_sphere_volume_at_128():
+    v, f = sphere(0.5, subdivisions=5)
+    cams = sphere_cameras(20)
+    masks = [rasterize_silhouette(v, f, c) for c in cams]
+    grid = Grid.from_box(*frustum_bounds(cams, masks), 128)
+    hull = carve(cams, masks, grid)
+    assert max(grid.dims) >= 120
+    assert hull.volume == pytest.approx(4 / 3 * np.pi * 0.5 ** 3, rel=0.03)
+
+
+def test_bounds_contain_the_subject_tightly(person):
+    v, f, cams, masks = person
+    lo, hi = frustum_bounds(cams, masks)
+    assert np.all(lo <= v.min(0)) and np.all(hi >= v.max(0))
+    assert np.all(hi - lo < (v.max(0) - v.min(0)) + 0.25)
+
+
+def test_hull_reprojects_onto_every_mask(person):
+    v, f, cams, masks = person
+    grid = Grid.from_box(*frustum_bounds(cams, masks), 96)
+    mesh = hull_mesh(carve(cams, masks, grid).occupancy, grid)
+    for cam, m in zip(cams, masks):
+        assert iou(rasterize_silhouette(mesh.vertices, mesh.faces, cam), m) >= 0.97, cam.name
+
+
+def test_coarse_to_fine_equals_dense_carving(person):
+    v, f, cams, masks = person
+    grid = Grid.from_box(*frustum_bounds(cams, masks), 40)
+    hull = carve(cams, masks, grid)
+    centres = grid.centers(np.argwhere(np.ones(grid.dims, bool)))
+    dense = np.ones(len(centres), bool)
+    for cam, m in zip(cams, masks):
+        uv = np.floor(cam.project(centres) + 0.5).astype(int)
+        ok = cam.in_image(uv)
+        hit = np.ones(len(centres), bool)
+        hit[ok] = m[uv[ok, 1], uv[ok, 0]]
+        dense &= hit
+    assert np.array_equal(hull.occupancy.ravel(), dense)
+    assert hull.cells_tested < 0.5 * grid.n_voxels * len(cams)
+
+
+def test_partly_seen_subject_is_kept_unless_asked(person):
+    v, f, cams, masks = person
+    close = Camera.look_at([1.2, 0, 1.5], [0, 0, 1.5], fov_deg=40, image_size=(320, 240), name="close")
+    cams2, masks2 = cams + [close], masks + [rasterize_silhouette(v, f, close)]
+    assert masks2[-1][-1].any()  # the legs leave its frame
+    grid = Grid.from_box(*frustum_bounds(cams, masks), 48)
+    full = carve(cams, masks, grid).n_voxels
+    assert carve(cams2, masks2, grid, outside="keep").n_voxels > 0.95 * full
+    assert carve(cams2, masks2, grid, outside="carve").n_voxels < 0.6 * full
+
+
+def test_distorted_cameras(person):
+    v, f, cams, _ = person
+    dist = np.array([-0.25, 0.08, 0.001, -0.001, 0.0])
+    dcams = [c.replace(dist=dist) for c in cams]
+    masks = [rasterize_silhouette(v, f, c) for c in dcams]
+    grid = Grid.from_box(*frustum_bounds(dcams, masks), 64)
+    ref = carve(cams, [rasterize_silhouette(v, f, c) for c in cams], grid)
+    assert iou(carve(dcams, masks, grid).occupancy, ref.occupancy) > 0.95
+
+
+def test_floor_clips_the_hull(person):
+    from calib.plane import Plane
+
+    v, f, cams, masks = person
+    grid = Grid.from_box(*frustum_bounds(cams, masks), 48)
+    hull = carve(cams, masks, grid, floor=Plane.floor())
+    assert hull.points()[:, 2].min() >= 0
+    assert hull.n_voxels > 0.9 * carve(cams, masks, grid).n_voxels
+
+
+def test_corner_sampling_agrees_with_open3d(person):
+    from recon.reference import occupancy_iou, open3d_carve
+
+    v, f, cams, masks = person
+    grid = Grid.from_box(*frustum_bounds(cams, masks), 48)
+    ours = carve(cams, masks, grid, sample="corners").occupancy
+    assert occupancy_iou(ours, open3d_carve(cams, masks, grid)) >= 0.98
+    assert np.all(ours >= carve(cams, masks, grid).occupancy)  # conservative: contains the centre hull

@@ -1,0 +1,60 @@
+"""``studio recon`` end to end on a tiny sequence of a capsule person; and its bad-input message."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from calib.io import Rig, save_calib
+from calib.plane import Plane
+from recon.raster import rasterize_silhouette
+from recon.shapes import capsule_person, ring_cameras
+from studio.cli import main
+
+
+def make_seq(root, floor=True, n_frames=2, blank=None):
+    cams = ring_cameras(6, jitter=0.4, image_size=(160, 120))
+    save_calib(Rig({c.name: c for c in cams}, Plane.floor() if floor else None), root / "calib.json")
+    for f in range(n_frames):
+        v, faces = capsule_person(g=(0.05 * f, 0.0))
+        for c in cams:
+            m = rasterize_silhouette(v, faces, c).astype(np.uint8) * 255
+            if blank == (c.name, f):
+                m[:] = 0
+            (root / c.name / "masks").mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(root / c.name / "masks" / f"{f:06d}.png"), m)
+    return root
+
+
+def test_recon_writes_meshes_subject_and_shadows(tmp_path):
+    seq = make_seq(tmp_path / "seq")
+    out = tmp_path / "out"
+    assert main(["recon", str(seq), "--out", str(out), "--resolution", "48", "--lights", "3", "1", "2.5"]) == 0
+    subject = json.loads((out / "subject.json").read_text())
+    assert [r["frame"] for r in subject["frames"]] == [0, 1]
+    assert subject["floor_estimated"] is False
+    r0 = subject["frames"][0]
+    assert r0["h"] == pytest.approx(1.75, rel=0.04)
+    assert abs(r0["g"][0]) < 0.06 and abs(r0["g"][1]) < 0.06
+    assert (out / "meshes" / "000001.ply").is_file()
+    shadow = cv2.imread(str(out / "shadows" / "light00" / "000000.png"), cv2.IMREAD_GRAYSCALE)
+    assert shadow.shape == (128, 128) and set(np.unique(shadow)) == {0, 255}
+
+
+def test_recon_estimates_a_missing_floor(tmp_path, capsys):
+    seq = make_seq(tmp_path / "seq", floor=False, n_frames=1)
+    out = tmp_path / "out"
+    assert main(["recon", str(seq), "--out", str(out), "--resolution", "48"]) == 0
+    subject = json.loads((out / "subject.json").read_text())
+    assert subject["floor_estimated"] is True
+    assert np.allclose(subject["floor"]["normal"], [0, 0, 1], atol=0.02)
+    assert abs(subject["floor"]["offset"]) < 0.08
+    assert "floor estimated" in capsys.readouterr().err
+
+
+def test_recon_reports_an_empty_mask_on_one_line(tmp_path, capsys):
+    seq = make_seq(tmp_path / "seq", n_frames=1, blank=("cam04", 0))
+    assert main(["recon", str(seq), "--out", str(tmp_path / "out"), "--resolution", "32"]) == 1
+    err = capsys.readouterr().err
+    assert "cam04" in err and "empty" in err and "Traceback" not in err
