@@ -81,7 +81,11 @@ def _grid(n: int):
 
 
 def disc_map(n: int, longitude_deg: float, elevation_deg: float, radius_rad: float) -> np.ndarray:
-    """(n, n) float32: 1 inside the spherical cap of ``radius_rad`` around (longitude, elevation)."""
+    """(n, n) float32: 1 inside the spherical cap of ``radius_rad`` around (longitude, elevation).
+
+    The radius is at least 1.2 pi / n, so a far light still lights its nearest texel.
+    """
+    radius_rad = max(radius_rad, 1.2 * np.pi / n)
     lon, lat = _grid(n)
     lo, la = np.radians(longitude_deg), np.radians(elevation_deg)
     cos_d = np.sin(lat) * np.sin(la) + np.cos(lat) * np.cos(la) * np.cos(lon - lo)

@@ -58,4 +58,4 @@ def test_camera_variant_adds_the_camera_elevation():
     high = illumination_channels(light_geometry(_light(90.0), C + [0, 0, 2.0], O), 64, "light+camera")[1]
     row = lambda m: np.flatnonzero(m.any(axis=1)).mean()
     assert row(high) < row(maps[1])  # a higher camera sits higher on the map
-    np.testing.assert_array_equal(disc_map(8, 0, 0, 0.01).sum(), 0)  # smaller than a texel: empty
+    assert disc_map(8, 0, 0, 0.01).sum() >= 1  # a far light still lights a texel
