@@ -12,6 +12,8 @@ import numpy as np
 
 from calib.errors import CalibError
 
+FD_STEP = 1e-7  # radians / metres
+
 
 def _inv(T: np.ndarray) -> np.ndarray:
     out = np.eye(4)
@@ -82,43 +84,57 @@ def refine_poses(cams, boards, observations, intrinsics, reference: str, loss_sc
     Returns:
         (cams, boards, rms_px) refined, with the RMS reprojection error over all corners.
     """
-    import cv2
     from scipy.optimize import least_squares
-    from scipy.sparse import lil_matrix
 
     cam_names = list(cams)
     free = [k for k in boards if k != reference]
-    ci = {c: i for i, c in enumerate(cam_names)}
-    bi = {k: len(cam_names) + i for i, k in enumerate(free)}
-    x0 = np.zeros(6 * (len(cam_names) + len(free)))
+    # Parameter block of each camera and free board: 6 numbers (small rotation, translation).
+    block = {("cam", c): 6 * i for i, c in enumerate(cam_names)}
+    block.update({("board", k): 6 * (len(cam_names) + i) for i, k in enumerate(free)})
+    x0 = np.zeros(6 * len(block))
 
-    def pose_cam(x, c):
-        return _perturbed(cams[c], x[6 * ci[c]: 6 * ci[c] + 6])
+    def poses(x, cam, k):
+        Tc = _perturbed(cams[cam], x[block["cam", cam]: block["cam", cam] + 6])
+        Tb = boards[k] if k == reference else _perturbed(boards[k], x[block["board", k]: block["board", k] + 6])
+        return Tc, Tb
 
-    def pose_board(x, k):
-        return boards[k] if k == reference else _perturbed(boards[k], x[6 * bi[k]: 6 * bi[k] + 6])
+    def residual(x, i):
+        cam, k, pts, pix = observations[i]
+        Tc, Tb = poses(x, cam, k)
+        return _reprojection(Tc @ Tb, pts, pix, *intrinsics[cam])
+
+    rows, r0 = [], 0
+    for o in observations:
+        rows.append(slice(r0, r0 + 2 * len(o[2])))
+        r0 += 2 * len(o[2])
 
     def residuals(x):
-        out = []
-        for cam, k, pts, pix in observations:
-            T = pose_cam(x, cam) @ pose_board(x, k)
-            rvec = cv2.Rodrigues(T[:3, :3])[0]
-            K, dist = intrinsics[cam]
-            uv, _ = cv2.projectPoints(pts, rvec, T[:3, 3], K, dist)
-            out.append((uv.reshape(-1, 2) - pix).ravel())
-        return np.concatenate(out)
+        return np.concatenate([residual(x, i) for i in range(len(observations))])
 
-    n_res = sum(2 * len(o[2]) for o in observations)
-    sparsity = lil_matrix((n_res, x0.size), dtype=int)
-    row = 0
-    for cam, k, pts, _ in observations:
-        rows = slice(row, row + 2 * len(pts))
-        sparsity[rows, 6 * ci[cam]: 6 * ci[cam] + 6] = 1
-        if k != reference:
-            sparsity[rows, 6 * bi[k]: 6 * bi[k] + 6] = 1
-        row += 2 * len(pts)
-    sol = least_squares(residuals, x0, jac_sparsity=sparsity, loss="huber", f_scale=loss_scale,
-                        x_scale="jac", method="trf")
+    def jacobian(x):  # forward differences, each block touching only its own observations
+        J = np.zeros((r0, x.size))
+        for i, (cam, k, _, _) in enumerate(observations):
+            base = residual(x, i)
+            for key in [("cam", cam)] + ([("board", k)] if k != reference else []):
+                for j in range(block[key], block[key] + 6):
+                    xp = x.copy()
+                    xp[j] += FD_STEP
+                    J[rows[i], j] = (residual(xp, i) - base) / FD_STEP
+        return J
+
+    sol = least_squares(residuals, x0, jac=jacobian, loss="huber", f_scale=loss_scale, method="trf",
+                        x_scale="jac", max_nfev=200)
     r = residuals(sol.x).reshape(-1, 2)
     rms = float(np.sqrt(np.mean(np.sum(r * r, axis=1))))
-    return ({c: pose_cam(sol.x, c) for c in cam_names}, {k: pose_board(sol.x, k) for k in boards}, rms)
+    out_cams = {c: _perturbed(cams[c], sol.x[block["cam", c]: block["cam", c] + 6]) for c in cam_names}
+    out_boards = {k: poses(sol.x, cam_names[0], k)[1] for k in boards}
+    return out_cams, out_boards, rms
+
+
+def _reprojection(cam_from_board, pts, pix, K, dist) -> np.ndarray:
+    """(2N,) float: projected minus observed pixels of board points (N, 3) board frame."""
+    import cv2
+
+    rvec = cv2.Rodrigues(cam_from_board[:3, :3])[0]
+    uv, _ = cv2.projectPoints(pts, rvec, cam_from_board[:3, 3], K, dist)
+    return (uv.reshape(-1, 2) - pix).ravel()

@@ -151,14 +151,19 @@ def _rigid(rvec, tvec) -> np.ndarray:
 
 
 def calibrate_intrinsics(name: str, detections: list[Detection], image_size, fix_k3: bool = True,
-                         min_views: int = 4) -> CameraCalibration:
-    """One camera's K and distortion from its board views (``cv2.calibrateCamera``)."""
+                         tangential: bool = False, min_views: int = 4) -> CameraCalibration:
+    """One camera's K and distortion from its board views (``cv2.calibrateCamera``).
+
+    By default the lens model is radial only (k1, k2): with a handful of views the
+    tangential terms trade off against the principal point (and so the camera's rotation);
+    ``tangential`` frees p1, p2 and ``fix_k3=False`` frees k3 for well-covered captures.
+    """
     import cv2
 
     if len(detections) < min_views:
         raise CalibError(f"camera {name!r}: the board was found in {len(detections)} images, "
                          f"need at least {min_views} for its intrinsics")
-    flags = cv2.CALIB_FIX_K3 if fix_k3 else 0
+    flags = (cv2.CALIB_FIX_K3 if fix_k3 else 0) | (0 if tangential else cv2.CALIB_ZERO_TANGENT_DIST)
     obj = [d.board_points.astype(np.float32) for d in detections]
     img = [d.pixels.astype(np.float32) for d in detections]
     rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(obj, img, tuple(image_size), None, None, flags=flags)
@@ -198,8 +203,8 @@ def _pick_reference(calibs: dict[str, CameraCalibration], reference: str | None)
 
 
 def calibrate_charuco(images: dict[str, dict[str, np.ndarray]], spec: BoardSpec = BoardSpec(),
-                      reference: str | None = None, fix_k3: bool = True, board_on_floor: bool = False,
-                      min_corners: int = 8, progress=None) -> CharucoResult:
+                      reference: str | None = None, fix_k3: bool = True, tangential: bool = False,
+                      board_on_floor: bool = False, min_corners: int = 8, progress=None) -> CharucoResult:
     """Calibrate a rig from board images.
 
     Args:
@@ -208,6 +213,7 @@ def calibrate_charuco(images: dict[str, dict[str, np.ndarray]], spec: BoardSpec 
         spec: the printed board.
         reference: the instant whose board defines the world (default: seen by the most cameras).
         fix_k3: keep k3 = 0 (recommended with few views).
+        tangential: also estimate the tangential terms p1, p2 (default: zero).
         board_on_floor: the reference board lies on the floor: write the floor z = 0.
         progress: optional ``progress(iterable, total, description)`` wrapper for the detection loop.
     """
@@ -226,7 +232,7 @@ def calibrate_charuco(images: dict[str, dict[str, np.ndarray]], spec: BoardSpec 
         if len(sizes) != 1:
             raise CalibError(f"camera {cam!r}: its images have different sizes {sorted(sizes)}")
         skipped[cam] = sorted(set(views) - {d.instant for d in dets})
-        calibs[cam] = calibrate_intrinsics(cam, dets, sizes.pop(), fix_k3)
+        calibs[cam] = calibrate_intrinsics(cam, dets, sizes.pop(), fix_k3, tangential)
     ref = _pick_reference(calibs, reference)
     world_from_board = np.eye(4)
     world_from_board[:3, :3] = WORLD_FROM_BOARD

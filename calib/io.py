@@ -73,7 +73,10 @@ class Rig:
 
 
 def _finite(value, where: str):
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise CalibError(f"{where} is not a number or a regular array of numbers") from None
     if not np.all(np.isfinite(arr)):
         raise CalibError(f"{where} contains NaN or infinity")
     return arr

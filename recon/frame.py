@@ -17,6 +17,7 @@ from calib.errors import InputError
 from calib.plane import Plane
 from recon.bounds import frustum_bounds
 from recon.carve import Hull, carve
+from recon.components import Pieces, supported_pieces
 from recon.diagnose import worst_camera
 from recon.grid import Grid
 from recon.mesh import Mesh, hull_mesh
@@ -48,6 +49,7 @@ class FrameHull:
         hull: the carved voxels.
         mesh: the cleaned mesh (world).
         g: (3,) world floor contact point; h: height in metres.
+        pieces: the hull's connected pieces and which were kept (:mod:`recon.components`).
         ms: stage -> milliseconds (bounds, carve, mesh).
     """
 
@@ -55,6 +57,7 @@ class FrameHull:
     mesh: Mesh
     g: np.ndarray
     h: float
+    pieces: Pieces | None = None
     ms: dict[str, float] = field(default_factory=dict)
 
 
@@ -92,7 +95,9 @@ def reconstruct_frame(cameras: list[Camera], masks, floor: Plane, options: HullO
     """Carve, mesh and measure one frame (``floor`` known or estimated)."""
     hull, ms = carve_frame(cameras, masks, options, floor, where)
     t = time.perf_counter()
-    mesh = hull_mesh(hull.occupancy, hull.grid, options.smooth, options.budget)
-    ms["mesh"] = 1e3 * (time.perf_counter() - t)
+    pieces = supported_pieces(hull.occupancy, hull.grid, cameras)
+    t1 = time.perf_counter()
+    mesh = hull_mesh(pieces.occupancy, hull.grid, options.smooth, options.budget, largest_only=False)
+    ms.update(pieces=1e3 * (t1 - t), mesh=1e3 * (time.perf_counter() - t1))
     g, h = subject_root(mesh.vertices, floor, max(CONTACT_TOL, 0.5 * hull.grid.voxel_size))
-    return FrameHull(hull, mesh, g, h, ms)
+    return FrameHull(hull, mesh, g, h, pieces, ms)

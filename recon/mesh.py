@@ -1,5 +1,5 @@
-"""Hull occupancy -> a clean triangle mesh: largest component, marching cubes, Taubin smoothing,
-optional quadric decimation to a triangle budget, and PLY output.
+"""Hull occupancy -> a clean triangle mesh: the chosen pieces (or the largest component),
+marching cubes, Taubin smoothing, optional quadric decimation to a triangle budget, and PLY output.
 """
 
 from __future__ import annotations
@@ -97,10 +97,13 @@ def crop(occupancy, grid: Grid) -> tuple[np.ndarray, Grid]:
     return occupancy[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]], sub
 
 
-def hull_mesh(occupancy, grid: Grid, smooth: int = 10, budget: int = 0) -> Mesh:
-    """Occupancy -> largest component -> marching cubes -> Taubin (``smooth`` iterations) -> decimation."""
+def hull_mesh(occupancy, grid: Grid, smooth: int = 10, budget: int = 0, largest_only: bool = True) -> Mesh:
+    """Occupancy -> largest component (unless ``largest_only`` is False: the pieces are already chosen,
+    see :mod:`recon.components`) -> marching cubes -> Taubin (``smooth`` iterations) -> decimation."""
     occ, sub = crop(occupancy, grid)
-    return decimate(taubin(marching_cubes(largest_component(occ), sub), smooth), budget)
+    if largest_only:
+        occ = largest_component(occ)
+    return decimate(taubin(marching_cubes(occ, sub), smooth), budget)
 
 
 def write_ply(path, mesh: Mesh, force: bool = True):

@@ -11,11 +11,14 @@ from studio.cliargs import Command, arg
 @dataclass
 class EvalConfig:
     checkpoint: Path = arg("CNN checkpoint (.pt)", positional=True)
-    data: Path = arg("dataset folder (from `studio synth dataset`)", positional=True)
+    data: Path = arg("dataset folder (from `studio synth dataset`), or a synthetic sequence folder "
+                     "with truth/ (scores characters never trained on)", positional=True)
     out: Path = arg("output folder for eval.json, eval.md, theta_dice.png, examples.png",
                     default=Path("eval_out"))
     split: str = arg("dataset split to score", default="test")
-    limit: int = arg("score only the first K entries (0 = all)", default=0)
+    cameras: list[str] = arg("sequence cameras to predict from (default: all)", default_factory=list)
+    lights: int = arg("sequence: lights per frame, spread over theta 0-180", default=6)
+    limit: int = arg("score only the first K entries / sequence frames (0 = all)", default=0)
     batch_size: int = arg("inference batch size", default=16)
     device: str = arg("torch device", default="cpu")
     threads: int = arg("CPU threads for torch", default=2)
@@ -30,6 +33,8 @@ def run(cfg: EvalConfig) -> None:
     from studio.console import info
 
     torch.set_num_threads(max(1, cfg.threads))
+    if not (cfg.data / "dataset.json").exists() and (cfg.data / "calib.json").exists():
+        return run_sequence(cfg)
     paths = {k: cfg.out / f for k, f in [("json", "eval.json"), ("md", "eval.md"),
                                           ("chart", "theta_dice.png"), ("grid", "examples.png")]}
     for p in paths.values():
@@ -47,6 +52,28 @@ def run(cfg: EvalConfig) -> None:
     example_grid(split, idx, preds, paths["grid"])
     info(table)
     info(f"wrote {', '.join(str(p) for p in paths.values())}")
+
+
+def run_sequence(cfg: EvalConfig) -> None:
+    from calib.fileio import check_writable, write_json_atomic, write_text_atomic
+    from studio.canonical.sequence_eval import evaluate_sequence
+    from studio.console import info
+
+    js, md = cfg.out / "eval_sequence.json", cfg.out / "eval_sequence.md"
+    for p in (js, md):
+        check_writable(p, cfg.force)
+    r = evaluate_sequence(cfg.checkpoint, cfg.data, cfg.cameras or None, cfg.lights, limit=cfg.limit,
+                          device=cfg.device)
+    s = r["summary_over_frames"]
+    lines = [f"# Canonical shadows on {r['character']} ({r['motion']}), {r['n_frames']} frames, "
+             f"cameras {', '.join(r['cameras'])}, {cfg.lights} lights per frame", "",
+             "| method | IoU@0.5 (mean ± std over frames) | Dice@0.5 |", "|---|---|---|"]
+    for m in ("cnn", "baseline_a"):
+        lines.append(f"| {m} | {s[m + '_iou']['mean']:.3f} ± {s[m + '_iou']['std']:.3f} | "
+                     f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
+    write_json_atomic(js, r)
+    write_text_atomic(md, "\n".join(lines) + "\n")
+    info("\n".join(lines))
 
 
 COMMANDS = [Command(("eval",), EvalConfig, run, help="score the CNN and baseline (a) on a dataset split")]

@@ -17,14 +17,15 @@ class SynthSequenceConfig:
     character: str = arg("CesiumMan, RobotExpressive, makehuman:<body_id>, or a .glb/.gltf file",
                          default="CesiumMan")
     motion: Optional[str] = arg("motion clip (default: the character's own; RobotExpressive: "
-                                "Walking, Running, Dance, Idle, ...)", default=None)
+                                "Walking, Running, Dance, Idle, ...; makehuman: cmu_35_01_walk, "
+                                "mh_walk1, cmu_09_01_run, ...)", default=None)
     frames: int = arg("number of frames (the motion loops if shorter)", default=30)
     cameras: int = arg("number of cameras in the ring", default=8)
     size: str = arg("image size WxH", default="640x480")
     seed: int = arg("random seed of the camera ring", default=0)
     rgb_cameras: list[str] = arg("cameras that get Cycles RGB frames ('none' for masks only)",
                                  default_factory=lambda: ["cam00"])
-    samples: int = arg("Cycles samples per pixel for RGB (denoised)", default=16)
+    samples: int = arg("Cycles samples per pixel for RGB (denoised)", default=8)
     radius: list[float] = arg("ring radius range MIN MAX in metres", default_factory=lambda: [3.0, 5.0])
     height: list[float] = arg("camera height range MIN MAX in metres", default_factory=lambda: [1.5, 3.0])
     distortion: bool = arg("give the cameras mild random lens distortion", default=False)

@@ -53,8 +53,8 @@ def run(cfg: TrainConfig) -> None:
     except ValueError as e:
         raise InputError(f"train: {e}") from None
     settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,
-                             max_train=cfg.max_train, max_steps=cfg.max_steps, epoch_size=cfg.epoch_size, seed=cfg.seed,
-                             device=cfg.device, threads=cfg.threads)
+                             max_train=cfg.max_train, max_steps=cfg.max_steps, epoch_size=cfg.epoch_size,
+                             seed=cfg.seed, device=cfg.device, threads=cfg.threads)
     train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from calib.errors import InputError
 
 MAKEHUMAN_PREFIX = "makehuman:"
+MAKEHUMAN_DEFAULT_MOTION = "cmu_35_01_walk"  # a level walk
 
 
 def character_choices() -> list[str]:
@@ -27,10 +28,10 @@ def _makehuman(body_id: str, motion: str | None):
     if body_id not in body_ids():
         raise InputError(f"makehuman: no body {body_id!r} (it has {', '.join(body_ids())})")
     motions = motion_names()
-    motion = motion or motions[0]
+    motion = motion or (MAKEHUMAN_DEFAULT_MOTION if MAKEHUMAN_DEFAULT_MOTION in motions else motions[0])
     if motion not in motions:
         raise InputError(f"makehuman: no motion {motion!r} (it has {', '.join(motions)})")
-    return MakeHumanCharacter(body_params(body_id), motion)
+    return MakeHumanCharacter(body_params(body_id), motion, name=f"{MAKEHUMAN_PREFIX}{body_id}")
 
 
 def make_character(name: str, motion: str | None = None):

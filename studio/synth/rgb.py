@@ -11,8 +11,9 @@ the character's pose changes per frame:
   plain diffuse material, whose vertices are replaced per frame.
 
 Either way the pose rendered is exactly the ``vertices`` that the masks come from.
-Cycles runs on the CPU at low samples with OpenImageDenoise; cameras with distortion are
-rendered ideal and warped (``distort_render``).
+Cycles runs on the CPU at low samples with OpenImageDenoise. Blender has no OpenCV
+distortion: a camera with distortion is rendered ideal on a canvas grown to cover its
+whole distorted view (:func:`ideal_cover`) and warped into it.
 """
 
 from __future__ import annotations
@@ -36,13 +37,13 @@ class RgbRenderer:
     Args:
         character: a Character; one with ``scene`` and ``pose_blender`` is rendered in place.
         cameras: the cameras to render (their names name the outputs).
-        samples: Cycles samples per pixel (with denoising, 8-16 look clean).
+        samples: Cycles samples per pixel (denoised, 4-16 look clean).
         floor: the floor plane (default z = 0).
         seed: Cycles' sampling seed.
         threads: render threads (0: all cores).
     """
 
-    def __init__(self, character, cameras: list[Camera], samples: int = 16, floor: Plane | None = None,
+    def __init__(self, character, cameras: list[Camera], samples: int = 8, floor: Plane | None = None,
                  seed: int = 0, threads: int = 0):
         from studio.render.cycles import configure_cycles
         from studio.synth.gltf import quiet_stdout
@@ -53,8 +54,7 @@ class RgbRenderer:
         self.scene = character.scene if self._owns_scene else self._proxy_scene()
         with quiet_stdout():  # Cycles logs its (absent) GPU back-ends on first use
             configure_cycles(self.scene, samples=samples, denoise=True, seed=seed, threads=threads)
-        self.scene.cycles.use_adaptive_sampling = True
-        self.scene.cycles.adaptive_threshold = 0.05
+        _fast_settings(self.scene)
         _add_studio(self.scene, floor or Plane.floor())
         self._cam_objs = {c.name: _camera_object(self.scene, c.name) for c in self.cameras}
 
@@ -82,18 +82,63 @@ class RgbRenderer:
 
     def render(self) -> dict[str, np.ndarray]:
         """Render the current pose: camera name -> (H, W, 3) uint8 sRGB image."""
-        from studio.render.blender_camera import apply_camera, distort_render
+        from studio.render.blender_camera import apply_camera
         from studio.render.cycles import render_array, to_srgb8
         from studio.synth.gltf import quiet_stdout
 
         out = {}
         for cam in self.cameras:
-            apply_camera(self._cam_objs[cam.name], self.scene, cam)
+            ideal, offset = ideal_cover(cam)
+            apply_camera(self._cam_objs[cam.name], self.scene, ideal)
             with quiet_stdout():
                 linear = render_array(self.scene)
             rgb = to_srgb8(linear[..., :3])
-            out[cam.name] = distort_render(rgb, cam) if cam.has_distortion else rgb
+            out[cam.name] = _distort(rgb, cam, offset) if cam.has_distortion else rgb
         return out
+
+
+def ideal_cover(camera: Camera) -> tuple[Camera, np.ndarray]:
+    """The distortion-free camera to render for ``camera``, and its (2,) pixel offset.
+
+    Without distortion, ``camera`` itself. With it, the same rotation and focal length on a
+    canvas grown so that every pixel of the distorted image has its ideal position inside
+    (so barrel corners are not black); ideal pixel p of ``camera`` is p + offset there.
+    """
+    if not camera.has_distortion:
+        return camera, np.zeros(2)
+    w, h = camera.image_size
+    u, v = np.arange(w, dtype=float), np.arange(h, dtype=float)
+    border = np.concatenate([np.c_[u, np.zeros(w)], np.c_[u, np.full(w, h - 1.0)],
+                             np.c_[np.zeros(h), v], np.c_[np.full(h, w - 1.0), v]])
+    ideal = camera.undistort_pixels(border)
+    lo = np.maximum(0, np.ceil(-ideal.min(axis=0) + 1)).astype(int)
+    hi = np.maximum(0, np.ceil(ideal.max(axis=0) - [w - 1, h - 1] + 1)).astype(int)
+    K = camera.K.copy()
+    K[:2, 2] += lo
+    size = (w + lo[0] + hi[0], h + lo[1] + hi[1])
+    return camera.replace(K=K, dist=np.zeros(5), image_size=size), lo.astype(float)
+
+
+def _distort(image, camera: Camera, offset) -> np.ndarray:
+    """(H', W', 3) render of :func:`ideal_cover`'s camera -> (H, W, 3) image of ``camera``."""
+    import cv2
+
+    w, h = camera.image_size
+    u, v = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+    ideal = camera.undistort_pixels(np.stack([u.ravel(), v.ravel()], axis=1)) + offset
+    mx = ideal[:, 0].reshape(h, w).astype(np.float32)
+    my = ideal[:, 1].reshape(h, w).astype(np.float32)
+    return cv2.remap(np.ascontiguousarray(image), mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+def _fast_settings(scene) -> None:
+    """Cheaper Cycles settings for a plain lit studio: measured at 640x480, 8 samples, CPU,
+    about 4.5 CPU-seconds per frame against 10 with the ACCURATE denoising prefilter."""
+    c = scene.cycles
+    c.denoising_prefilter = "FAST"
+    c.use_adaptive_sampling = False  # no faster at under 16 samples
+    c.use_light_tree = False  # one sun and the world
+    c.max_bounces, c.diffuse_bounces = 2, 1
 
 
 def _camera_object(scene, name: str):
@@ -122,8 +167,7 @@ def _add_studio(scene, floor: Plane) -> None:
     sun.data.angle = math.radians(8.0)
     sun.rotation_euler = Euler((math.radians(40.0), 0.0, math.radians(30.0)))
     scene.collection.objects.link(sun)
-    world = bpy.data.worlds.new("studio_world")
-    world.use_nodes = True
+    world = bpy.data.worlds.new("studio_world")  # Blender 5 gives it a Background node
     bg = world.node_tree.nodes.get("Background")
     bg.inputs["Color"].default_value = (*WORLD_COLOR, 1.0)
     bg.inputs["Strength"].default_value = 0.6

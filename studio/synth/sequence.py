@@ -53,7 +53,7 @@ class SequenceSpec:
     ring: RingSpec = field(default_factory=RingSpec)
     seed: int = 0
     rgb_cameras: tuple[str, ...] = ("cam00",)
-    samples: int = 16
+    samples: int = 8
 
 
 def frame_name(i: int, suffix: str = ".png") -> str:

@@ -1,0 +1,69 @@
+"""Scoring the CNN on a synthetic studio sequence (characters it never saw, e.g. CesiumMan).
+
+For every frame and every chosen camera, lights are placed as in training (App. C:
+2-5 m from the subject, 1.75-3.5 m high) at camera-light angles spread over 0-180
+degrees. The CNN predicts from that one camera's mask; the reference is the true mesh
+(``truth/meshes``) rasterised on the prediction's own canonical frame (DESIGN.md,
+"Compare in one frame"). Baseline (a) is scored the same way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from recon.raster import rasterize_silhouette
+from reports.metrics import dice, iou, summarize
+
+
+def sequence_lights(rng, g, camera_center, thetas) -> np.ndarray:
+    """(K, 3) world lights around ``g`` (3,) at camera-light angles ``thetas`` (K,) degrees."""
+    d = np.asarray(camera_center, float)[:2] - g[:2]
+    az_c = np.arctan2(d[1], d[0])
+    out = []
+    for th in thetas:
+        az = az_c + np.radians(th) * rng.choice([-1.0, 1.0])
+        r = rng.uniform(2.0, 5.0)
+        out.append([g[0] + r * np.cos(az), g[1] + r * np.sin(az), rng.uniform(1.75, 3.5)])
+    return np.array(out)
+
+
+def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limit: int = 0, seed: int = 0,
+                      device: str = "cpu") -> dict:
+    """Per-frame canonical IoU / Dice of the CNN and baseline (a) against the true mesh."""
+    from calib.errors import InputError
+    from studio.canonical.baseline_planar import planar_shadow
+    from studio.canonical.predict import ShadowPredictor
+    from studio.console import progress
+    from studio.sequence import open_sequence
+
+    seq = open_sequence(seq_dir)
+    if seq.truth is None:
+        raise InputError(f"{seq_dir}: no truth/ folder, so there is no true mesh to score against")
+    predictor = ShadowPredictor(checkpoint, device=device)
+    names = list(cameras) if cameras else seq.names
+    frames = [f for f in seq.frames if seq.truth.has_mesh(f)][: limit or None]
+    rng = np.random.default_rng(seed)
+    thetas = (np.arange(n_lights) + 0.5) * 180.0 / n_lights
+    rows = []
+    for f in progress(frames, total=len(frames), description=f"scoring {seq.root.name}"):
+        verts, faces = seq.truth.mesh(f)
+        for name in names:
+            cam = seq.camera(name)
+            mask = seq.mask(name, f)
+            if not mask.any():
+                continue
+            lights = sequence_lights(rng, seq.truth.g(f), cam.center, thetas)
+            pred = predictor.predict(mask, cam, lights, floor=seq.rig.floor, source=f"{name} frame {f}")
+            for k, L in enumerate(lights):
+                ref = rasterize_silhouette(verts, faces, pred.frame.camera(L))
+                base = planar_shadow(mask, cam, pred.frame, L)
+                rows.append({"frame": f, "camera": name, "theta": float(pred.theta[k]),
+                             "cnn_iou": iou(pred.shadows[k], ref), "cnn_dice": dice(pred.shadows[k], ref),
+                             "baseline_a_iou": iou(base, ref), "baseline_a_dice": dice(base, ref)})
+    if not rows:
+        raise InputError(f"{seq_dir}: no frame with both a mask and a true mesh to score")
+    keys = ("cnn_iou", "cnn_dice", "baseline_a_iou", "baseline_a_dice")
+    per_frame = {k: [np.mean([r[k] for r in rows if r["frame"] == f]) for f in frames] for k in keys}
+    return {"sequence": str(seq_dir), "character": seq.truth.character, "motion": seq.truth.motion,
+            "checkpoint": str(predictor.path), "cameras": names, "n_frames": len(frames),
+            "summary_over_frames": {k: summarize(v) for k, v in per_frame.items()}, "rows": rows}

@@ -1,0 +1,31 @@
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from calib.camera import Camera  # noqa: E402
+from calib.errors import InputError  # noqa: E402
+from recon.raster import rasterize_silhouette  # noqa: E402
+from studio.canonical.checkpoint import save_checkpoint  # noqa: E402
+from studio.canonical.model import ModelConfig, build_model  # noqa: E402
+from studio.canonical.predict import ShadowPredictor  # noqa: E402
+from tests.studio.standin import StandInPerson  # noqa: E402
+
+
+def test_predicts_one_shadow_per_light(tmp_path):
+    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
+    path = save_checkpoint(tmp_path / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
+    person = StandInPerson()
+    cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
+    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    lights = np.array([[3.0, 0.5, 2.5], [0.0, 3.0, 2.5]])
+    out = ShadowPredictor(path).predict(mask, cam, lights)
+    assert out.shadows.shape == (2, 32, 32) and out.canonical_mask.shape == (32, 32)
+    assert 0.0 <= out.shadows.min() and out.shadows.max() <= 1.0
+    assert out.theta[0] < 15 and 80 < out.theta[1] < 100  # measured about O, not the origin
+    assert abs(out.frame.h - 1.75) < 0.15
+
+
+def test_missing_weights_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        ShadowPredictor(tmp_path / "nope.pt")

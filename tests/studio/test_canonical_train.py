@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from studio.canonical.checkpoint import load_model  # noqa: E402
+from studio.canonical.model import ModelConfig, build_model  # noqa: E402
+from studio.canonical.train import TrainSettings, evaluate_loss, last_path, split_validation, train  # noqa: E402
+from studio.synth.dataset import DatasetConfig, generate_dataset, load_split  # noqa: E402
+from tests.studio.standin import StandInSource  # noqa: E402
+
+MODEL = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds")
+    cfg = DatasetConfig(n=32, image_size=(96, 72), poses_per_character=2, views_per_pose=4, shard_size=16,
+                        test_bodies=("b1",), test_motions=("m2",))
+    generate_dataset(out, StandInSource(), cfg, n_train=16, n_test=1)
+    return out
+
+
+def test_two_steps_on_16_entries_lower_the_loss(data, tmp_path):
+    s = TrainSettings(max_steps=2, batch_size=8, lr=1e-3, threads=1, flip=False)
+    split = load_split(data, "train")
+    everything = np.arange(len(split))
+    torch.manual_seed(s.seed)
+    before = evaluate_loss(build_model(MODEL), split, everything, "light", 16, "cpu")
+    state = train(data, tmp_path / "m.pt", MODEL, s)
+    assert state.step == 2
+    model, _, _ = load_model(last_path(tmp_path / "m.pt"))
+    after = evaluate_loss(model, split, everything, "light", 16, "cpu")
+    assert after < before
+
+
+def test_resume_continues_the_step_count(data, tmp_path):
+    out = tmp_path / "m.pt"
+    train(data, out, MODEL, TrainSettings(max_steps=1, batch_size=8, threads=1))
+    state = train(data, out, MODEL, TrainSettings(max_steps=2, batch_size=8, threads=1), resume=True)
+    assert state.step == 2 and state.epoch == 2 and len(state.history) == 2
+    assert out.exists()
+
+
+def test_validation_holds_out_whole_shards():
+    shard = np.repeat(np.arange(20), 5)
+    tr, va = split_validation(shard, 0.1)
+    assert set(shard[va]) == {0, 10} and not set(shard[tr]) & {0, 10}
+    tr, va = split_validation(np.zeros(20, int), 0.1)
+    assert len(va) == 2 and len(tr) == 18

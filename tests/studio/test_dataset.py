@@ -1,0 +1,66 @@
+import json
+
+import numpy as np
+import pytest
+
+from calib.errors import InputError
+from studio.synth.dataset import DatasetConfig, generate_dataset, generate_shard, load_split, unpack_masks
+from tests.studio.standin import StandInSource
+
+CFG = DatasetConfig(n=32, image_size=(96, 72), poses_per_character=2, views_per_pose=4, shard_size=8,
+                    test_bodies=("b1",), test_motions=("m2",))
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds")
+    generate_dataset(out, StandInSource(), CFG, n_train=16, n_test=8)
+    return out
+
+
+def test_layout_and_entries(dataset):
+    desc = json.loads((dataset / "dataset.json").read_text())
+    assert desc["splits"]["train"]["n"] == 16 and len(list((dataset / "train").glob("*.npz"))) == 2
+    split = load_split(dataset, "train")
+    assert len(split) == 16
+    canon, shadow = split.masks("canon", np.arange(16)), split.masks("shadow", np.arange(16))
+    assert canon.shape == shadow.shape == (16, 32, 32)
+    for m in (canon, shadow):  # nothing cut off at the texture border, nothing empty
+        assert not (m[:, 0].any() or m[:, -1].any() or m[:, :, 0].any() or m[:, :, -1].any())
+        assert m.reshape(16, -1).any(axis=1).all()
+    image = unpack_masks(split.arrays["image"], int(split.arrays["image_width"]))
+    assert image.shape == (16, 72, 96) and image.reshape(16, -1).any(axis=1).all()
+    assert split.arrays["theta"].min() >= 0 and split.arrays["theta"].max() <= 180
+    for key in ("K", "R", "t", "dist", "light", "g", "h", "body", "motion", "frame", "longitude"):
+        assert len(split.arrays[key]) == 16
+
+
+def test_train_and_test_differ_in_bodies_and_motions(dataset):
+    desc = json.loads((dataset / "dataset.json").read_text())["splits"]
+    assert desc["test"]["bodies"] == ["b1"] and desc["test"]["motions"] == ["m2"]
+    assert not set(desc["train"]["bodies"]) & set(desc["test"]["bodies"])
+    assert not set(desc["train"]["motions"]) & set(desc["test"]["motions"])
+
+
+def test_shards_are_reproducible_and_thetas_spread():
+    a = generate_shard(StandInSource(), CFG, "train", 3, ["b0"], ["m0"], 8)
+    b = generate_shard(StandInSource(), CFG, "train", 3, ["b0"], ["m0"], 8)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    counts = np.histogram(a["theta"], bins=4, range=(0, 180))[0]
+    assert counts.min() >= 1  # stratified over 0-180 degrees
+
+
+def test_resume_keeps_existing_shards_and_refuses_a_different_config(dataset):
+    shard = dataset / "train" / "shard_00000.npz"
+    before = shard.stat().st_mtime_ns
+    generate_dataset(dataset, StandInSource(), CFG, n_train=16, n_test=8)
+    assert shard.stat().st_mtime_ns == before
+    with pytest.raises(InputError, match="different dataset"):
+        generate_dataset(dataset, StandInSource(), DatasetConfig(n=64, test_bodies=("b1",), test_motions=("m2",)),
+                         n_train=16, n_test=8)
+
+
+def test_unknown_test_ids_are_refused(tmp_path):
+    with pytest.raises(InputError, match="unknown test ids"):
+        generate_dataset(tmp_path, StandInSource(), DatasetConfig(test_bodies=("nobody",)), 8, 8)
