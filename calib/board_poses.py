@@ -123,7 +123,7 @@ def refine_poses(cams, boards, observations, intrinsics, reference: str, loss_sc
         return J
 
     sol = least_squares(residuals, x0, jac=jacobian, loss="huber", f_scale=loss_scale, method="trf",
-                        x_scale="jac", max_nfev=200)
+                        x_scale="jac", tr_solver="lsmr", max_nfev=200)
     r = residuals(sol.x).reshape(-1, 2)
     rms = float(np.sqrt(np.mean(np.sum(r * r, axis=1))))
     out_cams = {c: _perturbed(cams[c], sol.x[block["cam", c]: block["cam", c] + 6]) for c in cam_names}

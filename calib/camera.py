@@ -70,6 +70,8 @@ class Camera:
         dist = _frozen(np.ravel(self.dist), None, "dist", n)
         if dist.size not in (0, 4, 5, 8, 12, 14):
             raise CalibError(f"camera {n!r}: dist has {dist.size} coefficients, expected 4, 5, 8, 12 or 14")
+        if dist.size == 14 and np.any(dist[12:] != 0):
+            raise CalibError(f"camera {n!r}: dist has a tilted-sensor model (tauX, tauY), which is not supported")
         set_(self, "dist", dist)
         K = self.K
         if K[0, 0] <= 0 or K[1, 1] <= 0:

@@ -50,12 +50,12 @@ def render_board_views(spec: BoardSpec, camera: Camera, world_from_boards, *, su
     out = []
     for T in world_from_boards:
         board_from_cam = np.linalg.inv(camera.cam_from_world @ np.asarray(T, float))
-        o, d = board_from_cam[:3, 3], rays @ board_from_cam[:3, :3].T
+        o, M = board_from_cam[:3, 3], board_from_cam[:3, :3]
+        d = [rays[:, 0] * M[i, 0] + rays[:, 1] * M[i, 1] + rays[:, 2] * M[i, 2] for i in range(3)]
         with np.errstate(divide="ignore", invalid="ignore"):
-            lam = -o[2] / d[:, 2]
-        p = o + lam[:, None] * d
-        mx = (p[:, 0] * px_per_m + m - 0.5).astype(np.float32)
-        my = (p[:, 1] * px_per_m + m - 0.5).astype(np.float32)
+            lam = -o[2] / d[2]  # the ray meets the board plane z = 0 at o + lam d
+        mx = ((o[0] + lam * d[0]) * px_per_m + (m - 0.5)).astype(np.float32)
+        my = ((o[1] + lam * d[1]) * px_per_m + (m - 0.5)).astype(np.float32)
         behind = ~(lam > 0)
         mx[behind], my[behind] = -1e6, -1e6
         big = cv2.remap(tex, mx.reshape(shape), my.reshape(shape), cv2.INTER_LINEAR,

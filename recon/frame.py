@@ -21,7 +21,8 @@ from recon.components import Pieces, supported_pieces
 from recon.diagnose import worst_camera
 from recon.grid import Grid
 from recon.mesh import Mesh, hull_mesh
-from recon.subject import CONTACT_TOL, subject_root
+from recon.pointtest import HullTest
+from recon.subject import contact_root
 
 
 @dataclass(frozen=True)
@@ -99,5 +100,7 @@ def reconstruct_frame(cameras: list[Camera], masks, floor: Plane, options: HullO
     t1 = time.perf_counter()
     mesh = hull_mesh(pieces.occupancy, hull.grid, options.smooth, options.budget, largest_only=False)
     ms.update(pieces=1e3 * (t1 - t), mesh=1e3 * (time.perf_counter() - t1))
-    g, h = subject_root(mesh.vertices, floor, max(CONTACT_TOL, 0.5 * hull.grid.voxel_size))
+    test = HullTest(cameras, masks, options.outside == "keep", floor, pieces.occupancy, hull.grid)
+    g, h = contact_root(mesh.vertices, floor, test, hull.grid.voxel_size / 3)
+    ms["subject"] = 1e3 * (time.perf_counter() - t1) - ms["mesh"]
     return FrameHull(hull, mesh, g, h, pieces, ms)

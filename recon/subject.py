@@ -6,6 +6,14 @@ up = the floor's normal):
 - h: the hull's extent along up above the floor, ``max(up . v) - floor offset``;
 - g: the mean of the hull points within ``tol`` of the lowest one (the contact patch),
   projected onto the floor.
+
+:func:`subject_root` applies that to the hull mesh's vertices. :func:`contact_root` is the
+one the pipeline uses: the same slab (``CONTACT_TOL`` above the hull's lowest point, or
+above the floor where the hull is clipped by it), measured on the hull itself with the
+continuous point test of :mod:`recon.pointtest` instead of on the voxel-quantised mesh,
+and weighted by the hull's volume in the slab (the truth's vertex mean is a mean over
+the contact patch; a uniform point sample of the patch is the hull's equivalent). A toe
+that only dips into the slab weighs little; a sole flat on the floor weighs its area.
 """
 
 from __future__ import annotations
@@ -30,6 +38,67 @@ def subject_root(vertices, floor: Plane, tol: float = CONTACT_TOL) -> tuple[np.n
     contact = v[height <= height.min() + tol]
     g = floor.project_points(contact.mean(axis=0, keepdims=True))[0]
     return g, float(height.max())
+
+
+def floor_axes(normal) -> np.ndarray:
+    """(3,) unit floor normal -> (2, 3) two unit axes spanning the floor plane."""
+    n = np.asarray(normal, float)
+    a = np.eye(3)[int(np.argmin(np.abs(n)))]
+    e1 = np.cross(n, a)
+    e1 /= np.linalg.norm(e1)
+    return np.array([e1, np.cross(n, e1)])
+
+
+def slab_samples(vertices, floor: Plane, base: float, band: float, spacing: float) -> np.ndarray:
+    """(P, 3) world: a regular grid of points filling the slab ``base``..``base + band`` above the floor,
+    over the floor-projected box (grown by 2 ``spacing``) of the (V, 3) ``vertices`` in or near it."""
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    d = floor.signed_distance(v)
+    near = v[d <= base + band + 2 * spacing]
+    axes = floor_axes(floor.normal)
+    uv = near @ axes.T
+    lo, hi = uv.min(0) - 2 * spacing, uv.max(0) + 2 * spacing
+    n_uv = np.maximum(1, np.ceil((hi - lo) / spacing)).astype(int)
+    if np.prod(n_uv) > 4_000_000:  # keep the sample bounded: coarser, not slower
+        spacing *= float(np.sqrt(np.prod(n_uv) / 4_000_000))
+        n_uv = np.maximum(1, np.ceil((hi - lo) / spacing)).astype(int)
+    a = lo[0] + (np.arange(n_uv[0]) + 0.5) * spacing
+    b = lo[1] + (np.arange(n_uv[1]) + 0.5) * spacing
+    k = max(2, int(np.ceil(band / spacing)))
+    c = floor.offset + base + (np.arange(k) + 0.5) * band / k
+    A, B, C = np.meshgrid(a, b, c, indexing="ij")
+    return A.reshape(-1, 1) * axes[0] + B.reshape(-1, 1) * axes[1] + C.reshape(-1, 1) * floor.normal
+
+
+def contact_root(vertices, floor: Plane, inside, spacing: float, band: float = CONTACT_TOL):
+    """g and h of the hull whose mesh has (V, 3) world ``vertices`` and whose points pass ``inside``.
+
+    Args:
+        inside: callable (N, 3) world -> (N,) bool, e.g. :class:`recon.pointtest.HullTest`.
+        spacing: sample spacing in metres (a fraction of the voxel).
+        band: the contact slab's thickness (the truth's ``CONTACT_TOL``).
+
+    Returns (g (3,) world on the floor, h metres); falls back to :func:`subject_root` when
+    the slab holds no hull point (a hull that is only a sliver).
+    """
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    if len(v) == 0:
+        raise InputError("subject: the hull has no vertices")
+    d = floor.signed_distance(v)
+    lo = max(0.0, float(d.min()) - spacing_margin(spacing))
+    pts = slab_samples(v, floor, lo, band + 2 * spacing_margin(spacing), spacing)
+    pts = pts[inside(pts)]
+    if len(pts) == 0:
+        return subject_root(v, floor, band)
+    height = floor.signed_distance(pts)
+    pts = pts[height <= height.min() + band]  # the slab above the hull's own lowest point
+    g = floor.project_points(pts.mean(axis=0, keepdims=True))[0]
+    return g, float(d.max())
+
+
+def spacing_margin(spacing: float) -> float:
+    """How far the mesh's lowest vertex may be from the hull's lowest point: about a voxel (3 samples)."""
+    return 3.0 * spacing
 
 
 def ring_up(cameras: list[Camera], hint=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, str]:

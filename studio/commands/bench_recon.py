@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from calib.errors import InputError
 from studio.cliargs import Command, arg
 
 
@@ -34,8 +35,8 @@ class BenchReconConfig:
 class BenchAccuracyConfig:
     out: Path = arg("output JSON (a .png chart is written beside it)",
                     default=Path("docs/bench/recon_accuracy.json"))
-    characters: list[str] = arg("character[:motion] specs", default_factory=lambda: [
-        "CesiumMan", "RobotExpressive:Walking", "RobotExpressive:Dance"])
+    characters: list[str] = arg("character[:motion] specs (makehuman:<body>[:motion])", default_factory=lambda: [
+        "CesiumMan", "RobotExpressive:Walking", "RobotExpressive:Dance", "makehuman:mh00:cmu_08_05_walk"])
     frames: int = arg("frames per sequence", default=30)
     cameras: list[int] = arg("camera counts (evenly spaced subsets of a 16-camera ring)",
                              default_factory=lambda: [4, 8, 16])
@@ -44,6 +45,7 @@ class BenchAccuracyConfig:
     size: str = arg("image size WxH of the synthetic masks", default="640x480")
     texture_size: int = arg("canonical shadow size N", default=128)
     seed: int = arg("seed for the lights", default=0)
+    keep: Path | None = arg("folder to keep the synthetic sequences in and reuse them from", default=None)
     force: bool = arg("overwrite the JSON and chart", default=True)
 
 
@@ -54,10 +56,17 @@ def synth_sequence(folder: Path, character: str, frames: int, n_cameras: int, si
     from studio.synth.ring import RingSpec
     from studio.synth.sequence import SequenceSpec, write_sequence
 
-    name, _, motion = character.partition(":")
+    name, motion = split_character(character)
     spec = SequenceSpec(frames=frames, ring=RingSpec(n=n_cameras, image_size=parse_size(size)), rgb_cameras=())
     write_sequence(folder, make_character(name, motion or None), spec)
     return folder
+
+
+def split_character(spec: str) -> tuple[str, str | None]:
+    """'RobotExpressive:Dance' -> ('RobotExpressive', 'Dance'); 'makehuman:mh00:walk' -> ('makehuman:mh00', 'walk')."""
+    parts = spec.split(":")
+    k = 2 if parts[0].lower() == "makehuman" else 1
+    return ":".join(parts[:k]), (":".join(parts[k:]) or None)
 
 
 def subset(names: list[str], n: int) -> list[str]:
@@ -180,63 +189,60 @@ def _speed_chart(results, path):
     plt.close(fig)
 
 
-def random_lights(center, n: int, rng) -> np.ndarray:
-    """(n, 3) world point lights around ``center``: azimuth uniform, elevation 20-70 deg, 2-5 m away."""
-    az = rng.uniform(0, 2 * np.pi, n)
-    el = np.radians(rng.uniform(20, 70, n))
-    d = rng.uniform(2.0, 5.0, n)
-    return np.asarray(center) + d[:, None] * np.c_[np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]
+def _accuracy_case(seq, names, lights, cfg) -> dict:
+    """Score the hulls of ``names``' masks over the sequence against its truth -> one summary row."""
+    from recon.accuracy import score_frame, summarize
+    from recon.frame import HullOptions
+    from studio.console import progress
+
+    cams, floor = [seq.rig[n] for n in names], seq.rig.floor_or_default()
+    options = HullOptions(resolution=cfg.resolution)
+    scores = []
+    for f in progress(seq.valid_frames, total=len(seq.valid_frames), description=f"{len(names)} cams"):
+        tv, tf = seq.truth.mesh(f)
+        scores.append(score_frame(cams, [seq.mask(n, f) for n in names], floor, tv, tf, seq.truth.g(f),
+                                  seq.truth.h(f), lights[f], options, cfg.texture_size))
+    return summarize(scores)
 
 
-def _accuracy_frame(seq, names, frame, res, lights, n_tex):
-    from calib.virtual import CanonicalFrame
-    from recon.frame import HullOptions, reconstruct_frame
-    from recon.shadow import canonical_shadow
-
-    cams = [seq.rig[n] for n in names]
-    r = reconstruct_frame(cams, [seq.mask(n, frame) for n in names], seq.rig.floor_or_default(),
-                          HullOptions(resolution=res))
-    tv, tf = seq.truth.mesh(frame)
-    cf = CanonicalFrame(r.g, r.h, n=n_tex, up=seq.rig.floor_or_default().normal)
-    ious = []
-    for L in lights:
-        a = canonical_shadow(r.mesh.vertices, r.mesh.faces, cf, L)
-        b = canonical_shadow(tv, tf, cf, L)
-        ious.append((a & b).sum() / max(1, (a | b).sum()))
-    g_err = float(np.linalg.norm(r.g - seq.truth.g(frame)))
-    h_err = float(abs(r.h - seq.truth.h(frame)) / seq.truth.h(frame))
-    return float(np.mean(ious)), g_err, h_err, r.ms["carve"]
+def _accuracy_sequence(spec: str, cfg, tmp: Path) -> Path:
+    """The sequence for ``spec``: reused from (or written to) --keep, else synthesised in ``tmp``."""
+    folder = (cfg.keep or tmp) / spec.replace(":", "_")
+    if cfg.keep and (folder / "calib.json").is_file():
+        return folder
+    return synth_sequence(folder, spec, cfg.frames, max(cfg.cameras), cfg.size)
 
 
 def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
     from calib.fileio import check_writable, write_json_atomic
-    from studio.console import info, progress
+    from recon.accuracy import appc_lights
+    from studio.console import info
     from studio.sequence import open_sequence
 
     check_writable(cfg.out, cfg.force)
-    rng = np.random.default_rng(cfg.seed)
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for ch in cfg.characters:
-            root = synth_sequence(Path(tmp) / ch.replace(":", "_"), ch, cfg.frames, max(cfg.cameras), cfg.size)
-            seq = open_sequence(root)
-            lights = {f: random_lights(seq.truth.g(f) + [0, 0, 0.5 * seq.truth.h(f)], cfg.lights, rng)
-                      for f in seq.frames}
+            seq = open_sequence(_accuracy_sequence(ch, cfg, Path(tmp)))
+            if seq.truth is None:
+                raise InputError(f"{seq.root}: no truth/ folder; recon-accuracy needs a synthetic sequence")
+            rng = np.random.default_rng(cfg.seed)  # the same lights for every camera count
+            floor = seq.rig.floor_or_default()
+            lights = {f: appc_lights(seq.truth.g(f), cfg.lights, rng, floor) for f in seq.frames}
             for n in cfg.cameras:
-                names = subset(seq.names, n)
-                rows = [_accuracy_frame(seq, names, f, cfg.resolution, lights[f], cfg.texture_size)
-                        for f in progress(seq.frames, total=len(seq.frames), description=f"{ch}, {n} cams")]
-                iou, g_err, h_err, ms = (np.array(c) for c in zip(*rows))
-                row = {"character": ch, "cameras": n, "frames": len(rows), "shadow_iou_mean": float(iou.mean()),
-                       "shadow_iou_min": float(iou.min()), "g_err_cm_mean": 100 * float(g_err.mean()),
-                       "g_err_cm_max": 100 * float(g_err.max()), "h_err_pct_mean": 100 * float(h_err.mean()),
-                       "h_err_pct_max": 100 * float(h_err.max()), "carve_ms_median": float(np.median(ms))}
+                row = {"character": ch, "cameras": n}
+                row.update(_accuracy_case(seq, subset(seq.names, n), lights, cfg))
                 results.append(row)
-                info(f"{ch}, {n} cams: shadow IoU {row['shadow_iou_mean']:.4f} (min {row['shadow_iou_min']:.4f}), "
-                     f"g {row['g_err_cm_mean']:.1f} cm (max {row['g_err_cm_max']:.1f}), "
-                     f"h {row['h_err_pct_mean']:.2f}% (max {row['h_err_pct_max']:.2f}%)")
-    doc = {"command": f"studio bench recon-accuracy --frames {cfg.frames} --resolution {cfg.resolution} "
-                      f"--lights {cfg.lights} --size {cfg.size}", "results": results}
+                info(f"{ch}, {n} cams: shadow IoU {row['shadow_iou_mean']:.4f} (worst frame "
+                     f"{row['shadow_iou_frame_min']:.4f}; extra {row['shadow_extra_mean']:.3f}, missed "
+                     f"{row['shadow_missed_mean']:.3f}), g {row['g_err_cm_mean']:.1f} cm (median "
+                     f"{row['g_err_cm_median']:.1f}, max {row['g_err_cm_max']:.1f}), h {row['h_err_pct_mean']:.2f}%")
+    doc = {"command": "studio bench recon-accuracy " + " ".join(
+               [f"--frames {cfg.frames}", f"--resolution {cfg.resolution}", f"--lights {cfg.lights}",
+                f"--size {cfg.size}", f"--seed {cfg.seed}", "--characters " + " ".join(cfg.characters),
+                "--cameras " + " ".join(map(str, cfg.cameras))]),
+           "lights": "paper App. C: 2-5 m from the hip horizontally, 1.75-3.5 m above the floor, uniform azimuth",
+           "resolution": cfg.resolution, "texture_size": cfg.texture_size, "results": results}
     write_json_atomic(cfg.out, doc)
     _accuracy_chart(results, cfg.out.with_suffix(".png"))
     info(f"wrote {cfg.out} and {cfg.out.with_suffix('.png')}")
@@ -249,16 +255,24 @@ def _accuracy_chart(results, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
     keys = [("shadow_iou_mean", "hull vs true canonical shadow IoU", 0.95),
-            ("g_err_cm_mean", "g error (cm)", 3.0), ("h_err_pct_mean", "h error (%)", 3.0)]
+            ("g_err_cm_mean", "g error, mean (cm)", 3.0), ("h_err_pct_mean", "h error, mean (%)", 3.0)]
     for ax, (key, title, target) in zip(axes, keys):
         for ch in dict.fromkeys(r["character"] for r in results):
             rs = [r for r in results if r["character"] == ch]
             ax.plot([r["cameras"] for r in rs], [r[key] for r in rs], "o-", label=ch)
         ax.axhline(target, color="grey", ls=":", lw=0.8)
         ax.set(xlabel="cameras", title=title)
+        ax.set_xticks(sorted({r["cameras"] for r in results}))
     axes[0].legend(fontsize=7)
+    ax = axes[3]
+    for ch in dict.fromkeys(r["character"] for r in results):
+        for r in (r for r in results if r["character"] == ch and r["cameras"] == 8):
+            bins = r["iou_by_light_elevation_deg"]
+            ax.plot(list(bins), [b["iou_mean"] for b in bins.values()], "o-", label=ch)
+    ax.axhline(0.95, color="grey", ls=":", lw=0.8)
+    ax.set(xlabel="light elevation seen from O (deg)", title="IoU by light elevation, 8 cameras")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

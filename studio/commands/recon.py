@@ -3,7 +3,8 @@
 Writes, into DIR::
 
     meshes/000000.ply ...           # the hull mesh per frame, world frame
-    subject.json                    # floor (given or estimated), voxel size, per-frame g, h, timings
+    subject.json                    # floor (given or estimated), voxel size, per-frame g, h, timings;
+                                    # frames skipped (an empty mask, or no hull) and why
     shadows/light00/000000.png ...  # the hull's canonical shadow per light (255 = occluder), if --lights
 """
 
@@ -50,6 +51,20 @@ def _lights(values) -> np.ndarray:
     return np.asarray(values, float).reshape(-1, 3)
 
 
+def _masks(seq, frame):
+    """(list of (H, W) bool masks in camera order, names of the cameras whose mask is empty)."""
+    masks = [seq.mask(n, frame) for n in seq.names]
+    return masks, [n for n, m in zip(seq.names, masks) if not m.any()]
+
+
+def _usable(seq, frames):
+    """Yield (frame, masks) for the frames whose masks are all non-empty, in order."""
+    for f in frames:
+        masks, empty = _masks(seq, f)
+        if not empty:
+            yield f, masks
+
+
 def _floor(seq, frames, options, cams):
     """The calib's floor, or one estimated from coarse hulls of up to 30 frames (printed)."""
     from recon.frame import carve_frame
@@ -63,24 +78,35 @@ def _floor(seq, frames, options, cams):
                                                            np.linspace(0, len(frames) - 1, ESTIMATE_FRAMES).astype(int)]
     coarse = replace(options, resolution=COARSE, voxel_size=0.0)
     lows = []
-    for f in progress(pick, total=len(pick), description="estimating the floor"):
-        masks = [seq.mask(n, f) for n in seq.names]
-        hull, _ = carve_frame(cams, masks, coarse, None, where=f"frame {f}: ")
+    for f, masks in progress(_usable(seq, pick), total=len(pick), description="estimating the floor"):
+        try:
+            hull, _ = carve_frame(cams, masks, coarse, None, where=f"frame {f}: ")
+        except InputError:
+            continue  # the main loop reports this frame
         lows.append(lowest_point(hull.points(), rig.up))
     est = estimate_floor(lows, cams, rig.up)
     info(est.how)
     return est.plane, True, est.how
 
 
-def _resolution(seq, frame, cfg, options, cams, floor):
-    """Voxel size (R^3-equivalent or derived from the outputs) and the output-driven triangle budget."""
+def _resolution(seq, frames, cfg, options, cams, floor):
+    """Voxel size (R^3-equivalent or derived from the outputs) and the output-driven triangle budget,
+    from a coarse hull of the first frame that gives one."""
     from recon.frame import carve_frame
     from recon.resolution import choose_resolution
     from recon.subject import subject_root
     from studio.console import info
 
-    masks = [seq.mask(n, frame) for n in seq.names]
-    hull, _ = carve_frame(cams, masks, replace(options, resolution=COARSE, voxel_size=0.0), floor)
+    hull, first_error = None, None
+    for f in frames:
+        try:
+            hull, _ = carve_frame(cams, _masks(seq, f)[0], replace(options, resolution=COARSE, voxel_size=0.0),
+                                  floor, where=f"frame {f}: ")
+            break
+        except InputError as e:
+            first_error = first_error or str(e)
+    if hull is None:
+        raise InputError(f"{seq.root}: no frame gives a visual hull (first: {first_error})")
     g, h = subject_root(hull.points(), floor, hull.grid.voxel_size)
     res = choose_resolution(g + 0.5 * h * floor.normal, h, cfg.texture_size, cfg.pad, cams, cams)
     if cfg.resolution > 0:
@@ -111,11 +137,20 @@ def run_recon(cfg: ReconConfig) -> None:
     cams = [seq.rig[n] for n in seq.names]
     options = HullOptions(cfg.resolution or 128, 0.0, cfg.outside, cfg.sample, cfg.smooth, 0)
     floor, estimated, floor_how = _floor(seq, frames, options, cams)
-    options, res = _resolution(seq, frames[0], cfg, options, cams, floor)
-    records, outside = [], {n: 0.0 for n in seq.names}
+    options, res = _resolution(seq, frames, cfg, options, cams, floor)
+    records, skipped, outside = [], [], {n: 0.0 for n in seq.names}
     for f in progress(frames, total=len(frames), description="visual hulls"):
-        masks = [seq.mask(n, f) for n in seq.names]
-        r = reconstruct_frame(cams, masks, floor, options, where=f"frame {f}: ")
+        masks, empty = _masks(seq, f)
+        if empty:
+            warn(f"frame {f}: the mask is empty in camera(s) {', '.join(empty)}; frame skipped")
+            skipped.append({"frame": f, "why": f"empty mask: {', '.join(empty)}"})
+            continue
+        try:
+            r = reconstruct_frame(cams, masks, floor, options, where=f"frame {f}: ")
+        except InputError as e:
+            warn(f"{e}; frame skipped")
+            skipped.append({"frame": f, "why": str(e)})
+            continue
         mesh = r.mesh
         if cfg.decimate:
             from recon.mesh import decimate
@@ -139,9 +174,13 @@ def run_recon(cfg: ReconConfig) -> None:
         "up": [float(x) for x in floor.normal], "outside_policy": cfg.outside, "sample": cfg.sample,
         "outside_fraction": outside, "texture_size": cfg.texture_size, "pad": cfg.pad,
         "lights": lights.tolist(), "resolution": {"requested": cfg.resolution, "outputs_need_m": res.voxel_size,
-                                                  "why": res.reason}, "frames": records})
+                                                  "why": res.reason}, "frames": records, "skipped": skipped})
+    if not records:
+        raise InputError(f"{cfg.seq_dir}: no frame gave a visual hull ({len(skipped)} skipped; "
+                         f"first: frame {skipped[0]['frame']}: {skipped[0]['why']}); see {out / 'subject.json'}")
     ms = np.mean([r["ms"]["carve"] for r in records])
-    info(f"wrote {len(records)} hull(s) to {out} (carving {ms:.1f} ms/frame on average)")
+    note = f", {len(skipped)} frame(s) skipped (listed in subject.json)" if skipped else ""
+    info(f"wrote {len(records)} hull(s) to {out} (carving {ms:.1f} ms/frame on average){note}")
 
 
 COMMANDS = [Command(("recon",), ReconConfig, run_recon,

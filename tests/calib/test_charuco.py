@@ -9,7 +9,6 @@ from calib.charuco_synth import board_pose, render_board_views
 from calib.errors import CalibError
 
 SPEC = BoardSpec()
-DIST = [-0.12, 0.05, 0.001, -0.0008, 0.0]
 
 
 def _angle_deg(Ra, Rb):
@@ -17,20 +16,25 @@ def _angle_deg(Ra, Rb):
 
 
 def _true_cameras():
-    a = Camera.look_at([0.25, -0.55, 0.55], [0, 0, 0], K=[[700, 0, 322], [0, 705, 238], [0, 0, 1]],
-                       dist=DIST, image_size=(640, 480), name="left")
-    b = Camera.look_at([-0.35, -0.45, 0.6], [0, 0, 0], K=[[760, 0, 316], [0, 758, 243], [0, 0, 1]],
-                       dist=[-0.08, 0.02, 0.0, 0.0005, 0.0], image_size=(640, 480), name="right")
+    """Two cameras about 0.6 m from the board, looking down at it from 45 degrees, radial distortion."""
+    a = Camera.look_at([0.19, -0.41, 0.41], [0, 0, 0], K=[[700, 0, 322], [0, 705, 238], [0, 0, 1]],
+                       dist=[-0.12, 0.05, 0, 0, 0], image_size=(640, 480), name="left")
+    b = Camera.look_at([-0.26, -0.34, 0.45], [0, 0, 0], K=[[760, 0, 316], [0, 758, 243], [0, 0, 1]],
+                       dist=[-0.08, 0.02, 0, 0, 0], image_size=(640, 480), name="right")
     return {"left": a, "right": b}
 
 
+# A calibration session: the board flat on the floor (the reference), then held facing the
+# cameras (tilted 30 degrees towards them) and turned +-20..30 degrees about both axes.
+# (tilt about world x, y in degrees; spin about z in degrees; board centre in metres)
+SESSION = [((0, 0), 0, (0, 0, 0)), ((30, 0), 10, (0, 0.02, 0.03)), ((50, 0), -10, (0.01, -0.02, 0.03)),
+           ((5, 0), 15, (0.02, 0, 0.02)), ((30, 30), -15, (-0.02, 0, 0.02)), ((30, -30), 30, (0.04, 0.03, 0.05)),
+           ((45, 20), -30, (-0.04, -0.03, 0.05)), ((10, -20), 5, (0.03, -0.04, 0.0))]
+
+
 def _poses():
-    rng = np.random.default_rng(5)
-    poses = {"000_floor": board_pose([0.0, 0.0, 0.0], (0, 0), 0)}
-    for i in range(1, 8):
-        tilt = rng.uniform(-30, 30, size=2)
-        poses[f"{i:03d}"] = board_pose(rng.uniform(-0.05, 0.05, size=3), tilt, rng.uniform(-25, 25))
-    return poses
+    names = ["000_floor"] + [f"{i:03d}" for i in range(1, len(SESSION))]
+    return {n: board_pose(np.array(c), tilt, spin) for n, (tilt, spin, c) in zip(names, SESSION)}
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +61,8 @@ def test_detections_match_the_true_projection(synthetic_images):
 def test_two_camera_rig_recovered(synthetic_images):
     cams, poses, images = synthetic_images
     result = calibrate_charuco(images, SPEC, reference="000_floor", board_on_floor=True)
-    assert result.reference == "000_floor" and result.rms < 0.5
+    assert result.reference == "000_floor" and result.rms < 0.3
+    assert all(len(c.detections) == len(SESSION) for c in result.cameras.values())
     # The reference board lies face up on the floor (its centre at the origin): the calibrated
     # world is the true one shifted to the board's corner, with the same axes.
     ref = poses["000_floor"]

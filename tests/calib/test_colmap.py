@@ -83,3 +83,15 @@ def test_not_a_model(tmp_path):
     (tmp_path / "images.txt").write_text("")
     with pytest.raises(CalibError, match="cannot read the COLMAP model"):
         load_colmap(tmp_path)
+
+
+def test_colmap_image_centre_is_our_image_centre(tmp_path):
+    """COLMAP's default principal point is (W/2, H/2) (pixel centres at +0.5); ours is ((W-1)/2, (H-1)/2)."""
+    rec = pycolmap.Reconstruction()
+    rec.add_camera_with_trivial_rig(pycolmap.Camera.create_from_model_name(1, "PINHOLE", 500.0, 64, 48))
+    rec.add_image_with_trivial_frame(pycolmap.Image(name="a.png", camera_id=1, image_id=1),
+                                     pycolmap.Rigid3d(np.c_[np.eye(3), [0, 0, 1.0]]))
+    (tmp_path / "m").mkdir()
+    rec.write_binary(str(tmp_path / "m"))
+    cam = load_colmap(tmp_path / "m")["a"]
+    assert (cam.K[0, 2], cam.K[1, 2]) == (31.5, 23.5)

@@ -26,7 +26,7 @@ def test_frame_gives_g_and_h(scene):
     out = reconstruct_frame(cams, masks, Plane.floor(), HullOptions(resolution=96))
     assert out.h == pytest.approx(1.7, rel=0.03)
     assert np.linalg.norm(out.g - [0.1, 0.2, 0.0]) < 0.05
-    assert set(out.ms) == {"bounds", "carve", "mesh"}
+    assert set(out.ms) == {"bounds", "carve", "pieces", "mesh", "subject"}
 
 
 def test_empty_mask_names_the_camera(scene):

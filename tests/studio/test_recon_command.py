@@ -53,7 +53,19 @@ def test_recon_estimates_a_missing_floor(tmp_path, capsys):
     assert "floor estimated" in capsys.readouterr().err
 
 
-def test_recon_reports_an_empty_mask_on_one_line(tmp_path, capsys):
+def test_recon_skips_a_frame_with_an_empty_mask(tmp_path, capsys):
+    seq = make_seq(tmp_path / "seq", n_frames=2, blank=("cam04", 0))
+    out = tmp_path / "out"
+    assert main(["recon", str(seq), "--out", str(out), "--resolution", "32"]) == 0
+    subject = json.loads((out / "subject.json").read_text())
+    assert [r["frame"] for r in subject["frames"]] == [1]
+    assert [s["frame"] for s in subject["skipped"]] == [0] and "cam04" in subject["skipped"][0]["why"]
+    assert not (out / "meshes" / "000000.ply").exists() and (out / "meshes" / "000001.ply").is_file()
+    err = capsys.readouterr().err
+    assert "frame 0" in err and "cam04" in err and "skipped" in err
+
+
+def test_recon_with_no_usable_frame_says_why_on_one_line(tmp_path, capsys):
     seq = make_seq(tmp_path / "seq", n_frames=1, blank=("cam04", 0))
     assert main(["recon", str(seq), "--out", str(tmp_path / "out"), "--resolution", "32"]) == 1
     err = capsys.readouterr().err
