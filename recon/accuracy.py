@@ -100,4 +100,5 @@ def summarize(scores: list[FrameScore]) -> dict:
             "g_err_cm_mean": 100 * float(g.mean()), "g_err_cm_median": 100 * float(np.median(g)),
             "g_err_cm_max": 100 * float(g.max()), "g_within_3cm": float(np.mean(g <= 0.03)),
             "h_err_pct_mean": 100 * float(h.mean()), "h_err_pct_max": 100 * float(h.max()),
+            "per_frame": {"shadow_iou": np.round(frame_iou, 4).tolist(), "g_err_cm": np.round(100 * g, 1).tolist()},
             "ms_median": {k: float(np.median([s.ms[k] for s in scores])) for k in scores[0].ms}}

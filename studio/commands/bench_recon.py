@@ -22,7 +22,8 @@ class BenchReconConfig:
     out: Path = arg("output JSON (a .png chart is written beside it)", default=Path("docs/bench/recon.json"))
     seq: Path | None = arg("an existing sequence (default: synthesise one with 16 cameras)", default=None)
     character: str = arg("character for the synthetic sequence", default="CesiumMan")
-    frames: int = arg("frames to time (ours: median over them; open3d: the first)", default=3)
+    frames: int = arg("frames to time (ours: median over them; open3d: the first, best of 2 up to 128^3)",
+                      default=3)
     resolutions: list[int] = arg("R^3-equivalent resolutions", default_factory=lambda: [64, 128, 256])
     cameras: list[int] = arg("camera counts (evenly spaced subsets of the sequence's ring)",
                              default_factory=lambda: [4, 8, 16])
@@ -102,8 +103,8 @@ def _speed_case(seq, names, frames, res, repeats):
         rows["bounds_ms"].append(tb)
         rows["ours_center_ms"].append(tc)
         rows["ours_corners_ms"].append(tk)
-        if k == 0:
-            to, ref = _time(lambda: open3d_carve(cams, masks, grid), 1)
+        if k == 0:  # open3d is slow: first frame only, best of 2 up to 128^3
+            to, ref = _time(lambda: open3d_carve(cams, masks, grid), 2 if res <= 128 else 1)
             first = {"open3d_ms": to, "iou_corners_vs_open3d": occupancy_iou(corners.occupancy, ref),
                      "iou_center_vs_open3d": occupancy_iou(center.occupancy, ref), "dims": list(grid.dims),
                      "voxel_size_m": grid.voxel_size, "n_voxels_open3d": int(ref.sum()),

@@ -35,6 +35,7 @@ from calib.errors import InputError
 
 GLTF_DIR = Path(__file__).resolve().parents[1] / "assets" / "gltf"
 NOT_DRAWN_COLLECTION = "glTF_not_exported"
+PLACEMENT_SAMPLES = 120  # frames evaluated (a few ms each) to centre and ground the clip
 
 
 @dataclass(frozen=True)
@@ -238,7 +239,8 @@ class GltfCharacter:
 
     def _place(self) -> None:
         """Centre the clip horizontally and find the clip-wide floor offset."""
-        samples = np.unique(np.linspace(0, self.n_frames - 1, min(self.n_frames, 24)).round().astype(int))
+        samples = np.unique(np.linspace(0, self.n_frames - 1, min(self.n_frames, PLACEMENT_SAMPLES))
+                            .round().astype(int))
         raws = [self._raw(self._scene_frame(i)) for i in samples]
         centre = np.mean([r[:, :2].mean(axis=0) for r in raws], axis=0)
         self.root.location = (-centre[0], -centre[1], 0.0)

@@ -6,7 +6,19 @@ import pytest
 from calib.plane import Plane
 from recon.resolution import choose_resolution
 from recon.shapes import capsule_person, ring_cameras
-from recon.subject import estimate_floor, ring_up, subject_root
+from recon.subject import contact_root, estimate_floor, ring_up, subject_root
+
+
+def boxes_test(boxes):
+    """(N, 3) world -> inside any of the axis-aligned (lo, hi) boxes."""
+    def inside(p):
+        return np.any([np.all((p >= lo) & (p <= hi), axis=1) for lo, hi in boxes], axis=0)
+    return inside
+
+
+def box_vertices(boxes):
+    return np.concatenate([[[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+                           for lo, hi in boxes]).astype(float)
 
 
 def test_root_and_height_of_a_person():
@@ -14,6 +26,22 @@ def test_root_and_height_of_a_person():
     g, h = subject_root(v, Plane.floor())
     assert h == pytest.approx(1.8, abs=1e-6)
     assert np.allclose(g, [0.3, -0.2, 0.0], atol=0.02)
+
+
+def test_contact_is_the_slab_above_the_lowest_point_weighted_by_volume():
+    # a big sole and a small one on the floor, and a foot lifted by 3 cm (not in contact)
+    big = (np.array([0.0, 0.0, 0.0]), np.array([0.3, 0.1, 0.1]))
+    small = (np.array([1.0, 0.0, 0.0]), np.array([1.1, 0.1, 0.1]))
+    lifted = (np.array([-1.0, 0.0, 0.03]), np.array([-0.7, 0.1, 0.1]))
+    boxes = [big, small, lifted]
+    g, h = contact_root(box_vertices(boxes), Plane.floor(), boxes_test(boxes), spacing=0.0025)
+    expect = (0.03 * 0.15 + 0.01 * 1.05) / 0.04  # area-weighted x of the two soles
+    assert g[0] == pytest.approx(expect, abs=0.005) and g[1] == pytest.approx(0.05, abs=0.003) and g[2] == 0
+    assert h == pytest.approx(0.1)
+    # the whole subject floating 5 cm up: the slab starts at its own lowest point
+    up = [(lo + [0, 0, 0.05], hi + [0, 0, 0.05]) for lo, hi in [big, lifted]]
+    g, h = contact_root(box_vertices(up), Plane.floor(), boxes_test(up), spacing=0.0025)
+    assert g[0] == pytest.approx(0.15, abs=0.005) and h == pytest.approx(0.15)
 
 
 def test_floor_estimate_from_a_tilted_ring():

@@ -163,3 +163,21 @@ def test_the_sequence_loader_reads_it(seq):
     assert s.image("cam00", 1).shape == (48, 64, 3)
     verts, faces = s.truth.mesh(0)
     assert verts.shape[1] == 3 and faces.shape[1] == 3 and s.truth.h(0) > 1.3
+
+
+def test_makehuman_body_through_the_generic_mesh_renderer(tmp_path, capsys):
+    pytest.importorskip("bpy")
+    pytest.importorskip("studio.synth.makehuman")
+    from studio.synth.consistency import reprojection_iou
+
+    out = tmp_path / "mh"
+    assert _studio("synth", "sequence", out, "--character", "makehuman:mh01", "--cameras", "2",
+                   "--frames", "2", "--size", "48x36", "--samples", "2") == 0
+    meta = json.loads((out / "sequence.json").read_text())
+    assert meta["character"] == "makehuman:mh01" and meta["motion"] == "cmu_35_01_walk"
+    assert min(v.min() for v in reprojection_iou(out).values()) >= 0.99
+    rgb = cv2.imread(str(out / "cam00" / "images" / "000001.png"))
+    mask = cv2.imread(str(out / "cam00" / "masks" / "000001.png"), cv2.IMREAD_GRAYSCALE) > 0
+    assert mask.any() and np.abs(rgb[mask].mean(axis=0) - rgb[~mask].mean(axis=0)).max() > 10
+    assert _studio("synth", "sequence", tmp_path / "x", "--character", "makehuman:zz9") == 1
+    assert "no body 'zz9'" in capsys.readouterr().err
