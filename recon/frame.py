@@ -1,4 +1,5 @@
-"""One frame of the multi-camera pipeline: masks -> bounds -> carved hull -> mesh -> g, h.
+"""One frame of the multi-camera pipeline: masks -> bounds -> carved hull -> the pieces the
+silhouettes need (:mod:`recon.components`) -> mesh -> g, h (:func:`recon.subject.contact_root`).
 
 Bad input stops with a one-line :class:`InputError`: an empty mask names its camera; a
 hull that comes out empty (or frusta that do not meet) names the camera that disagrees

@@ -1,0 +1,1 @@
+"""Pure array code on frame sequences: temporal smoothing and flicker."""

@@ -164,6 +164,7 @@ def run_recon(cfg: ReconConfig) -> None:
             outside[name] = max(outside[name], frac)
         records.append({"frame": f, "g": [round(float(x), 6) for x in r.g], "h": round(r.h, 6),
                         "voxel_size": r.hull.grid.voxel_size, "n_voxels": r.hull.n_voxels,
+                        "pieces_kept": int(sum(r.pieces.kept)), "voxels_dropped": r.pieces.dropped_voxels,
                         "triangles": mesh.n_faces, "ms": {k: round(v, 2) for k, v in r.ms.items()}})
     for name, frac in outside.items():
         if frac > 0:

@@ -14,6 +14,7 @@ from studio.cliargs import Command, arg
 class RenderSequenceConfig:
     seq_dir: Path = arg("sequence folder", positional=True)
     out: Path = arg("output folder", short="o")
+    cameras: Optional[Path] = arg("calib.json (default: SEQ_DIR/calib.json)", default=None)
     light: Optional[list[float]] = arg("one light position X Y Z (world, metres)", default=None)
     lights: Optional[Path] = arg("lights.json with several lights (see studio.render.lights)", default=None)
     radius: float = arg("light radius in metres for --light (0 = hard shadows)", default=0.0)
@@ -54,7 +55,7 @@ def run_sequence(cfg: RenderSequenceConfig) -> None:
     from studio.render.presets import quality
     from studio.render.render_sequence import RenderJob, run_job
 
-    job = RenderJob(seq_dir=cfg.seq_dir, out=cfg.out, lights=lights_from(cfg),
+    job = RenderJob(seq_dir=cfg.seq_dir, out=cfg.out, lights=lights_from(cfg), calib=cfg.cameras,
                     quality=quality(cfg.preset, cfg.width, cfg.samples, cfg.denoise), camera=cfg.camera,
                     canonical=cfg.canonical, temporal=cfg.temporal, hull=cfg.hull, variants=cfg.variants,
                     scene_json=cfg.scene, multi_light=cfg.multi_light, frames=cfg.frames,
@@ -74,7 +75,7 @@ def _export(cfg, job, summary) -> None:
     from studio.sequence.loader import open_sequence
     from calib.virtual import CanonicalFrame
 
-    seq = open_sequence(job.seq_dir)
+    seq = open_sequence(job.seq_dir, job.calib)
     camera = job.quality.render_camera(seq.camera(summary["camera"]))
     src = TextureSource(job.canonical or "truth", seq, job.lights, job.texture_size)
     frames = [r["frame"] for r in summary["frames"]]

@@ -5,6 +5,10 @@ Every function imports bpy itself, so this module imports without Blender.
 
 from __future__ import annotations
 
+import os
+import sys
+from contextlib import contextmanager
+
 import numpy as np
 
 
@@ -114,3 +118,19 @@ def uv_sphere(center, radius: float, n_lon: int = 24, n_lat: int = 12):
         base, bottom = 1 + (n_r - 1) * n_lon, len(verts) - 1
         faces.append([base + j, bottom, base + k])
     return verts, np.asarray(faces, np.int64)
+
+
+@contextmanager
+def quiet_stdout():
+    """Silence Blender's own log lines (importer, renderer), which it writes to file descriptor 1."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)

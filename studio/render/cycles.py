@@ -72,7 +72,10 @@ def render_array(scene, path: Path | None = None) -> np.ndarray:
         path = Path(tmp)
     try:
         r.filepath = str(path)
-        bpy.ops.render.render(write_still=True, scene=scene.name)
+        from studio.render.bpyutil import quiet_stdout
+
+        with quiet_stdout():  # Blender prints a 'Saved: ...' line per render
+            bpy.ops.render.render(write_still=True, scene=scene.name)
         return read_exr(path)
     finally:
         if tmp is not None and os.path.exists(tmp):

@@ -39,6 +39,7 @@ class RenderJob:
     out: Path
     lights: list[LightSpec]
     quality: Quality
+    calib: Path | None = None
     camera: str | None = None
     canonical: str | None = None
     temporal: str | None = None
@@ -128,7 +129,7 @@ def run_job(job: RenderJob) -> dict:
     from studio.sequence.loader import open_sequence
 
     check_writable(job.out / "render.json", job.force)
-    seq = open_sequence(job.seq_dir)
+    seq = open_sequence(job.seq_dir, job.calib)
     name = job.camera or seq.names[0]
     cam_full = seq.camera(name)
     camera = job.quality.render_camera(cam_full)

@@ -21,10 +21,7 @@ Blender scene matches :meth:`GltfCharacter.vertices` exactly):
 
 from __future__ import annotations
 
-import os
 import re
-import sys
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -32,6 +29,7 @@ from typing import Literal
 import numpy as np
 
 from calib.errors import InputError
+from studio.render.bpyutil import quiet_stdout
 
 GLTF_DIR = Path(__file__).resolve().parents[1] / "assets" / "gltf"
 NOT_DRAWN_COLLECTION = "glTF_not_exported"
@@ -78,22 +76,6 @@ def resolve_gltf(name_or_path) -> tuple[str, Path, GltfAsset]:
     if not path.is_file():
         raise InputError(f"{path}: no such glTF file")
     return path.stem, path, GltfAsset(path.name, "")
-
-
-@contextmanager
-def quiet_stdout():
-    """Silence Blender's own log lines (importer, renderer), which it writes to file descriptor 1."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
 
 
 def _import_into_new_scene(path: Path, scene_name: str):

@@ -46,7 +46,7 @@ class RgbRenderer:
     def __init__(self, character, cameras: list[Camera], samples: int = 8, floor: Plane | None = None,
                  seed: int = 0, threads: int = 0):
         from studio.render.cycles import configure_cycles
-        from studio.synth.gltf import quiet_stdout
+        from studio.render.bpyutil import quiet_stdout
 
         self.character = character
         self.cameras = list(cameras)
@@ -84,7 +84,7 @@ class RgbRenderer:
         """Render the current pose: camera name -> (H, W, 3) uint8 sRGB image."""
         from studio.render.blender_camera import apply_camera
         from studio.render.cycles import render_array, to_srgb8
-        from studio.synth.gltf import quiet_stdout
+        from studio.render.bpyutil import quiet_stdout
 
         out = {}
         for cam in self.cameras:

@@ -64,3 +64,17 @@ def test_resume_keeps_existing_shards_and_refuses_a_different_config(dataset):
 def test_unknown_test_ids_are_refused(tmp_path):
     with pytest.raises(InputError, match="unknown test ids"):
         generate_dataset(tmp_path, StandInSource(), DatasetConfig(test_bodies=("nobody",)), 8, 8)
+
+
+def test_synth_dataset_command_with_makehuman_bodies(tmp_path):
+    from studio.cli import main
+
+    out = tmp_path / "mh"
+    args = ["synth", "dataset", str(out), "--n", "4", "--n-test", "4", "--shard-size", "4", "--size", "32",
+            "--image-size", "96", "72"]
+    assert main(args) == 0
+    desc = json.loads((out / "dataset.json").read_text())["splits"]
+    assert len(desc["train"]["bodies"]) >= 20 and "cmu_35_01_walk" in desc["test"]["motions"]
+    test = load_split(out, "test")
+    assert len(test) == 4 and set(test.arrays["body"]) <= set(range(len(desc["test"]["bodies"])))
+    assert main(args[:3] + ["--n", "8"]) == 1  # a different dataset is already there: one-line error

@@ -1,0 +1,1 @@
+"""``studio process``: one sequence end to end (hull baseline, CNN shadows, scores, Cycles renders)."""

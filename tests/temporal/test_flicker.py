@@ -1,0 +1,33 @@
+import numpy as np
+import pytest
+
+from temporal.flicker import excess_flicker, flicker
+
+
+def _disc(cx, r=5, n=32):
+    y, x = np.mgrid[:n, :n]
+    return (x - cx) ** 2 + (y - 16) ** 2 <= r * r
+
+
+def test_static_sequence_has_no_flicker():
+    masks = np.stack([_disc(16)] * 4)
+    assert np.all(flicker(masks) == 0)
+
+
+def test_flicker_is_one_minus_iou():
+    a, b = _disc(14), _disc(18)
+    expected = 1 - (a & b).sum() / (a | b).sum()
+    assert flicker(np.stack([a, b]))[0] == pytest.approx(expected)
+
+
+def test_true_motion_is_not_counted_as_excess():
+    moving = np.stack([_disc(10 + 2 * t) for t in range(5)])
+    assert np.allclose(excess_flicker(moving, moving), 0)
+    jitter = moving.copy()
+    jitter[2] = _disc(20)
+    assert excess_flicker(jitter, moving).max() > 0.3
+
+
+def test_empty_frames_do_not_divide_by_zero():
+    masks = np.zeros((3, 8, 8), bool)
+    assert np.all(flicker(masks) == 0)
