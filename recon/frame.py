@@ -23,7 +23,7 @@ from recon.diagnose import worst_camera
 from recon.grid import Grid
 from recon.mesh import Mesh, hull_mesh
 from recon.pointtest import HullTest
-from recon.subject import contact_root
+from recon.subject import CONTACT_TOL, contact_point
 
 
 @dataclass(frozen=True)
@@ -92,16 +92,30 @@ def carve_frame(cameras: list[Camera], masks, options: HullOptions, floor: Plane
     return hull, {"bounds": 1e3 * (t1 - t0), "carve": 1e3 * (t2 - t1)}
 
 
+def _bottom_voxels(occupancy, grid: Grid, floor: Plane) -> np.ndarray:
+    """(N, 3) world centres of the occupied voxels within a few voxels and the contact slab of the lowest."""
+    pts = grid.centers(np.argwhere(occupancy))
+    d = floor.signed_distance(pts)
+    return pts[d <= d.min() + CONTACT_TOL + 3 * grid.voxel_size]
+
+
+def hull_root(cameras: list[Camera], masks, floor: Plane, pieces: Pieces, grid: Grid, mesh: Mesh,
+              outside: str = "keep") -> tuple[np.ndarray, float]:
+    """g (3,) world (the contact slab, measured with the continuous hull test) and h (the mesh's top)."""
+    test = HullTest(cameras, masks, outside == "keep", floor, pieces.occupancy, grid)
+    g = contact_point(_bottom_voxels(pieces.occupancy, grid, floor), floor, test, grid.voxel_size)
+    return g, float(floor.signed_distance(mesh.vertices).max())
+
+
 def reconstruct_frame(cameras: list[Camera], masks, floor: Plane, options: HullOptions = HullOptions(),
                       where: str = "") -> FrameHull:
-    """Carve, mesh and measure one frame (``floor`` known or estimated)."""
+    """Carve, keep the pieces the silhouettes need, mesh and measure one frame (``floor`` known or estimated)."""
     hull, ms = carve_frame(cameras, masks, options, floor, where)
-    t = time.perf_counter()
+    t0 = time.perf_counter()
     pieces = supported_pieces(hull.occupancy, hull.grid, cameras)
     t1 = time.perf_counter()
     mesh = hull_mesh(pieces.occupancy, hull.grid, options.smooth, options.budget, largest_only=False)
-    ms.update(pieces=1e3 * (t1 - t), mesh=1e3 * (time.perf_counter() - t1))
-    test = HullTest(cameras, masks, options.outside == "keep", floor, pieces.occupancy, hull.grid)
-    g, h = contact_root(mesh.vertices, floor, test, hull.grid.voxel_size / 3)
-    ms["subject"] = 1e3 * (time.perf_counter() - t1) - ms["mesh"]
+    t2 = time.perf_counter()
+    g, h = hull_root(cameras, masks, floor, pieces, hull.grid, mesh, options.outside)
+    ms.update(pieces=1e3 * (t1 - t0), mesh=1e3 * (t2 - t1), subject=1e3 * (time.perf_counter() - t2))
     return FrameHull(hull, mesh, g, h, pieces, ms)

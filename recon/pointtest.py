@@ -62,7 +62,7 @@ class HullTest:
         if occupancy is not None:
             from scipy import ndimage
 
-            self.near = np.pad(ndimage.binary_dilation(occupancy, np.ones((3, 3, 3), bool)), 1)
+            self.near = np.pad(ndimage.maximum_filter(np.asarray(occupancy, bool), size=3), 1)  # dilated by a voxel
 
     def __call__(self, points) -> np.ndarray:
         pts = np.asarray(points, float).reshape(-1, 3)

@@ -7,8 +7,8 @@ up = the floor's normal):
 - g: the mean of the hull points within ``tol`` of the lowest one (the contact patch),
   projected onto the floor.
 
-:func:`subject_root` applies that to the hull mesh's vertices. :func:`contact_root` is the
-one the pipeline uses: the same slab (``CONTACT_TOL`` above the hull's lowest point, or
+:func:`subject_root` applies that to the hull mesh's vertices. :func:`contact_point` is the g
+the pipeline uses: the same slab (``CONTACT_TOL`` above the hull's lowest point, or
 above the floor where the hull is clipped by it), measured on the hull itself with the
 continuous point test of :mod:`recon.pointtest` instead of on the voxel-quantised mesh,
 and weighted by the hull's volume in the slab (the truth's vertex mean is a mean over
@@ -49,56 +49,52 @@ def floor_axes(normal) -> np.ndarray:
     return np.array([e1, np.cross(n, e1)])
 
 
-def slab_samples(vertices, floor: Plane, base: float, band: float, spacing: float) -> np.ndarray:
-    """(P, 3) world: a regular grid of points filling the slab ``base``..``base + band`` above the floor,
-    over the floor-projected box (grown by 2 ``spacing``) of the (V, 3) ``vertices`` in or near it."""
-    v = np.asarray(vertices, float).reshape(-1, 3)
-    d = floor.signed_distance(v)
-    near = v[d <= base + band + 2 * spacing]
+def slab_samples(points, floor: Plane, base: float, band: float, cell: float, per_cell: int = 2) -> np.ndarray:
+    """(P, 3) world: samples filling the slab ``base``..``base + band`` above the floor, under the (N, 3)
+    world ``points`` in or near the slab.
+
+    The floor is split into square cells of side ``cell``; the cells that hold a nearby point, and
+    their 8 neighbours, get ``per_cell`` x ``per_cell`` columns of points, spaced ``cell / per_cell``
+    along the floor and about as much up the slab.
+    """
+    v = np.asarray(points, float).reshape(-1, 3)
+    near = v[floor.signed_distance(v) <= base + band + cell]
     axes = floor_axes(floor.normal)
-    uv = near @ axes.T
-    lo, hi = uv.min(0) - 2 * spacing, uv.max(0) + 2 * spacing
-    n_uv = np.maximum(1, np.ceil((hi - lo) / spacing)).astype(int)
-    if np.prod(n_uv) > 4_000_000:  # keep the sample bounded: coarser, not slower
-        spacing *= float(np.sqrt(np.prod(n_uv) / 4_000_000))
-        n_uv = np.maximum(1, np.ceil((hi - lo) / spacing)).astype(int)
-    a = lo[0] + (np.arange(n_uv[0]) + 0.5) * spacing
-    b = lo[1] + (np.arange(n_uv[1]) + 0.5) * spacing
-    k = max(2, int(np.ceil(band / spacing)))
-    c = floor.offset + base + (np.arange(k) + 0.5) * band / k
-    A, B, C = np.meshgrid(a, b, c, indexing="ij")
-    return A.reshape(-1, 1) * axes[0] + B.reshape(-1, 1) * axes[1] + C.reshape(-1, 1) * floor.normal
+    cells = np.floor(near @ axes.T / cell).astype(np.int64)
+    ring = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)])
+    cells = np.unique((cells[:, None, :] + ring[None]).reshape(-1, 2), axis=0)
+    step = cell / per_cell
+    sub = (np.array([(i, j) for i in range(per_cell) for j in range(per_cell)]) + 0.5) * step
+    uv = (cells[:, None, :] * cell + sub[None]).reshape(-1, 2)
+    k = max(2, int(np.ceil(band / step)))
+    heights = floor.offset + base + (np.arange(k) + 0.5) * band / k
+    cols = uv[:, 0, None] * axes[0] + uv[:, 1, None] * axes[1]
+    return (cols[:, None, :] + heights[None, :, None] * floor.normal).reshape(-1, 3)
 
 
-def contact_root(vertices, floor: Plane, inside, spacing: float, band: float = CONTACT_TOL):
-    """g and h of the hull whose mesh has (V, 3) world ``vertices`` and whose points pass ``inside``.
+def contact_point(points, floor: Plane, inside, cell: float, band: float = CONTACT_TOL) -> np.ndarray:
+    """g (3,) world on the floor: the mean of the hull's volume in the contact slab (module docstring).
 
     Args:
+        points: (N, 3) world, dense samples of the hull (its voxel centres), at least near its bottom.
         inside: callable (N, 3) world -> (N,) bool, e.g. :class:`recon.pointtest.HullTest`.
-        spacing: sample spacing in metres (a fraction of the voxel).
+        cell: the sampling cell in metres (the voxel size: samples are half a cell apart, and the
+            lowest of ``points`` is taken to be within a cell of the hull's lowest point).
         band: the contact slab's thickness (the truth's ``CONTACT_TOL``).
 
-    Returns (g (3,) world on the floor, h metres); falls back to :func:`subject_root` when
-    the slab holds no hull point (a hull that is only a sliver).
+    Falls back to :func:`subject_root` of ``points`` when the slab holds no hull point.
     """
-    v = np.asarray(vertices, float).reshape(-1, 3)
-    if len(v) == 0:
-        raise InputError("subject: the hull has no vertices")
-    d = floor.signed_distance(v)
-    lo = max(0.0, float(d.min()) - spacing_margin(spacing))
-    pts = slab_samples(v, floor, lo, band + 2 * spacing_margin(spacing), spacing)
+    p = np.asarray(points, float).reshape(-1, 3)
+    if len(p) == 0:
+        raise InputError("subject: the hull is empty")
+    lo = max(0.0, float(floor.signed_distance(p).min()) - cell)
+    pts = slab_samples(p, floor, lo, band + 2 * cell, cell)
     pts = pts[inside(pts)]
     if len(pts) == 0:
-        return subject_root(v, floor, band)
+        return subject_root(p, floor, band)[0]
     height = floor.signed_distance(pts)
     pts = pts[height <= height.min() + band]  # the slab above the hull's own lowest point
-    g = floor.project_points(pts.mean(axis=0, keepdims=True))[0]
-    return g, float(d.max())
-
-
-def spacing_margin(spacing: float) -> float:
-    """How far the mesh's lowest vertex may be from the hull's lowest point: about a voxel (3 samples)."""
-    return 3.0 * spacing
+    return floor.project_points(pts.mean(axis=0, keepdims=True))[0]
 
 
 def ring_up(cameras: list[Camera], hint=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, str]:

@@ -52,3 +52,18 @@ def test_coverage_is_high_for_consistent_cameras(scene):
     v, f, cams, masks = scene
     cover = mask_coverage(cams, masks)
     assert min(cover.values()) > 0.9
+
+
+def test_a_part_floating_free_of_the_body_is_kept(scene):
+    from recon.shapes import sphere
+
+    v, f, cams, _ = scene
+    hand = np.array([0.1, 0.75, 1.0])  # a fist 0.25 m beside the arm's end, like RobotExpressive's hands
+    hv, hf = sphere(0.07, hand, subdivisions=3)
+    v2, f2 = np.concatenate([v, hv]), np.concatenate([f, hf + len(v)])
+    masks = [rasterize_silhouette(v2, f2, c) for c in cams]
+    out = reconstruct_frame(cams, masks, Plane.floor(), HullOptions(resolution=64, smooth=5))
+    assert sum(out.pieces.kept) >= 2
+    assert np.min(np.linalg.norm(out.mesh.vertices - hand, axis=1)) < 0.09
+    for cam, m in zip(cams, masks):  # the hull's silhouette covers the hand in every view
+        assert (rasterize_silhouette(out.mesh.vertices, out.mesh.faces, cam) & m).sum() > 0.97 * m.sum()

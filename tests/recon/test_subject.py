@@ -6,7 +6,7 @@ import pytest
 from calib.plane import Plane
 from recon.resolution import choose_resolution
 from recon.shapes import capsule_person, ring_cameras
-from recon.subject import contact_root, estimate_floor, ring_up, subject_root
+from recon.subject import contact_point, estimate_floor, ring_up, subject_root
 
 
 def boxes_test(boxes):
@@ -16,9 +16,13 @@ def boxes_test(boxes):
     return inside
 
 
-def box_vertices(boxes):
-    return np.concatenate([[[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-                           for lo, hi in boxes]).astype(float)
+def box_samples(boxes, step=0.01):
+    """(N, 3) world: a grid of points inside the boxes (like voxel centres)."""
+    out = []
+    for lo, hi in boxes:
+        axes = [np.arange(a + step / 2, b, step) for a, b in zip(lo, hi)]
+        out.append(np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3))
+    return np.concatenate(out)
 
 
 def test_root_and_height_of_a_person():
@@ -34,14 +38,13 @@ def test_contact_is_the_slab_above_the_lowest_point_weighted_by_volume():
     small = (np.array([1.0, 0.0, 0.0]), np.array([1.1, 0.1, 0.1]))
     lifted = (np.array([-1.0, 0.0, 0.03]), np.array([-0.7, 0.1, 0.1]))
     boxes = [big, small, lifted]
-    g, h = contact_root(box_vertices(boxes), Plane.floor(), boxes_test(boxes), spacing=0.0025)
+    g = contact_point(box_samples(boxes), Plane.floor(), boxes_test(boxes), cell=0.01)
     expect = (0.03 * 0.15 + 0.01 * 1.05) / 0.04  # area-weighted x of the two soles
     assert g[0] == pytest.approx(expect, abs=0.005) and g[1] == pytest.approx(0.05, abs=0.003) and g[2] == 0
-    assert h == pytest.approx(0.1)
     # the whole subject floating 5 cm up: the slab starts at its own lowest point
     up = [(lo + [0, 0, 0.05], hi + [0, 0, 0.05]) for lo, hi in [big, lifted]]
-    g, h = contact_root(box_vertices(up), Plane.floor(), boxes_test(up), spacing=0.0025)
-    assert g[0] == pytest.approx(0.15, abs=0.005) and h == pytest.approx(0.15)
+    g = contact_point(box_samples(up), Plane.floor(), boxes_test(up), cell=0.01)
+    assert g[0] == pytest.approx(0.15, abs=0.005)
 
 
 def test_floor_estimate_from_a_tilted_ring():
