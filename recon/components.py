@@ -75,7 +75,8 @@ def surface(occupancy) -> np.ndarray:
 
 
 def unique_shares(labels, n: int, grid: Grid, cameras: list[Camera]) -> np.ndarray:
-    """(nx, ny, nz) labels 1..n (0 empty) -> (n, C) float: share of each piece's projected bins no other piece covers."""
+    """(nx, ny, nz) labels 1..n (0 empty) -> (n, C) float: per camera, the share of each piece's
+    projected bins that no other piece covers."""
     occ = (labels > 0) & (labels <= n)
     idx = np.argwhere(surface(occ))
     lab = labels[tuple(idx.T)].astype(np.int64) - 1

@@ -23,6 +23,7 @@ from recon.diagnose import worst_camera
 from recon.grid import Grid
 from recon.mesh import Mesh, hull_mesh
 from recon.pointtest import HullTest
+from recon.resolution import footprint
 from recon.subject import CONTACT_TOL, contact_point
 
 
@@ -101,9 +102,17 @@ def _bottom_voxels(occupancy, grid: Grid, floor: Plane) -> np.ndarray:
 
 def hull_root(cameras: list[Camera], masks, floor: Plane, pieces: Pieces, grid: Grid, mesh: Mesh,
               outside: str = "keep") -> tuple[np.ndarray, float]:
-    """g (3,) world (the contact slab, measured with the continuous hull test) and h (the mesh's top)."""
+    """g (3,) world (the contact slab, measured with the continuous hull test) and h (the mesh's top).
+
+    The slab is the truth's ``CONTACT_TOL`` thick, or as thick as the hull's resolution there (a voxel,
+    or the cameras' median pixel footprint at the feet) when that is coarser: below it the hull cannot
+    tell which foot is lower.
+    """
     test = HullTest(cameras, masks, outside == "keep", floor, pieces.occupancy, grid)
-    g = contact_point(_bottom_voxels(pieces.occupancy, grid, floor), floor, test, grid.voxel_size)
+    bottom = _bottom_voxels(pieces.occupancy, grid, floor)
+    pixel = float(np.median([footprint(c, bottom.mean(axis=0)) for c in cameras]))
+    band = max(CONTACT_TOL, grid.voxel_size, pixel)
+    g = contact_point(bottom, floor, test, grid.voxel_size, band)
     return g, float(floor.signed_distance(mesh.vertices).max())
 
 

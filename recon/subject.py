@@ -9,7 +9,8 @@ up = the floor's normal):
 
 :func:`subject_root` applies that to the hull mesh's vertices. :func:`contact_point` is the g
 the pipeline uses: the same slab (``CONTACT_TOL`` above the hull's lowest point, or
-above the floor where the hull is clipped by it), measured on the hull itself with the
+above the floor where the hull is clipped by it; thicker where the hull is coarser, see
+:func:`recon.frame.hull_root`), measured on the hull itself with the
 continuous point test of :mod:`recon.pointtest` instead of on the voxel-quantised mesh,
 and weighted by the hull's volume in the slab (the truth's vertex mean is a mean over
 the contact patch; a uniform point sample of the patch is the hull's equivalent). A toe

@@ -61,10 +61,11 @@ def time_model(cfg: ModelConfig, batch: int, device: str = "cpu", repeats: int =
 def default_models() -> dict[str, ModelConfig]:
     """The configurations the benchmark times: ours and the paper layout, dense and separable."""
     return {
-        "ours-128": ModelConfig(n=128, n_down=3, latent_kernel=7, skips=True),
-        "ours-128-separable": ModelConfig(n=128, n_down=3, latent_kernel=7, skips=True, separable=True),
+        "ours-128": ModelConfig(n=128, n_down=3, latent_kernel=7, skips=True, base_channels=8),
+        "ours-128-separable": ModelConfig(n=128, n_down=3, latent_kernel=7, skips=True, base_channels=8,
+                                          separable=True),
         "paper-128": ModelConfig.paper(128),
-        "ours-256": ModelConfig(n=256, n_down=4, latent_kernel=7, skips=True),
+        "ours-256": ModelConfig(n=256, n_down=4, latent_kernel=7, skips=True, base_channels=8),
         "paper-256": ModelConfig.paper(256),
         "paper-256-separable": ModelConfig.paper(256, separable=True),
     }

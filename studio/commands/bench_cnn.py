@@ -20,6 +20,7 @@ class BenchCnnConfig:
 
 
 def run(cfg: BenchCnnConfig) -> None:
+    import os
     import platform
 
     import torch
@@ -36,12 +37,15 @@ def run(cfg: BenchCnnConfig) -> None:
     models = {k: v for k, v in default_models().items() if v.n in cfg.sizes}
     if not models:
         raise InputError(f"--sizes {cfg.sizes}: no benchmark models at these sizes (have 128, 256)")
+    load_before = os.getloadavg()[0]
     result = run_bench(models, tuple(cfg.batches), cfg.device, cfg.repeats)
     result.update({"threads": cfg.threads, "machine": platform.processor() or platform.machine(),
-                   "torch": torch.__version__})
+                   "torch": torch.__version__,
+                   "load_average_1min": [load_before, os.getloadavg()[0]], "cpu_count": os.cpu_count()})
     write_json_atomic(cfg.out, result)
     bench_chart(result, cfg.out.with_suffix(".png"))
-    info(f"matmul peak {result['matmul_peak_gflops']:.1f} GFLOP/s ({cfg.device}, {cfg.threads} threads)")
+    info(f"matmul peak {result['matmul_peak_gflops']:.1f} GFLOP/s ({cfg.device}, {cfg.threads} threads; "
+         f"1-min load average {load_before:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
     for r in result["results"]:
         info(f"{r['model']:>20} batch {r['batch']}: {r['ms_per_frame']:7.2f} ms/frame, "
              f"{r['achieved_gflops']:6.1f} GFLOP/s ({r['fraction_of_peak']:.0%} of peak), {r['params']:,} params")

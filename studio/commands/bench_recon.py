@@ -104,8 +104,10 @@ def _speed_case(seq, names, frames, res, repeats):
         rows["ours_center_ms"].append(tc)
         rows["ours_corners_ms"].append(tk)
         if k == 0:  # open3d is slow: first frame only, best of 2 up to 128^3
-            to, ref = _time(lambda: open3d_carve(cams, masks, grid), 2 if res <= 128 else 1)
-            first = {"open3d_ms": to, "iou_corners_vs_open3d": occupancy_iou(corners.occupancy, ref),
+            stages = {}
+            to, ref = _time(lambda: open3d_carve(cams, masks, grid, timings=stages), 2 if res <= 128 else 1)
+            first = {"open3d_ms": to, "open3d_stages_ms": dict(stages),
+                     "iou_corners_vs_open3d": occupancy_iou(corners.occupancy, ref),
                      "iou_center_vs_open3d": occupancy_iou(center.occupancy, ref), "dims": list(grid.dims),
                      "voxel_size_m": grid.voxel_size, "n_voxels_open3d": int(ref.sum()),
                      "n_voxels_corners": corners.n_voxels, "n_voxels_center": center.n_voxels}
@@ -113,6 +115,9 @@ def _speed_case(seq, names, frames, res, repeats):
     out.update(first)
     out["speedup_corners"] = out["open3d_ms"] / out["ours_corners_ms"]
     out["speedup_center"] = out["open3d_ms"] / out["ours_center_ms"]
+    carve_only = out["open3d_stages_ms"]["carve"]  # the carve_silhouette calls alone (last run)
+    out["speedup_corners_vs_carve_calls"] = carve_only / out["ours_corners_ms"]
+    out["speedup_center_vs_carve_calls"] = carve_only / out["ours_center_ms"]
     return out
 
 
@@ -146,8 +151,11 @@ def run_bench_recon(cfg: BenchReconConfig) -> dict:
             row = {"cameras": n, "resolution": r}
             row.update(_speed_case(seq, subset(seq.names, n), frames, r, cfg.repeats))
             results.append(row)
+            st = row["open3d_stages_ms"]
             info(f"{n} cameras, {r}^3: ours {row['ours_center_ms']:.1f} ms (centre) / {row['ours_corners_ms']:.1f} ms "
-                 f"(corners), open3d {row['open3d_ms']:.0f} ms -> x{row['speedup_corners']:.1f}, "
+                 f"(corners), open3d {row['open3d_ms']:.0f} ms (dense {st['dense']:.0f} + carve {st['carve']:.0f} + "
+                 f"readout {st['readout']:.0f}) -> x{row['speedup_corners']:.1f} end to end, "
+                 f"x{row['speedup_corners_vs_carve_calls']:.1f} vs the carve calls; "
                  f"IoU {row['iou_corners_vs_open3d']:.4f}")
     doc = {"command": "studio bench recon " + " ".join(f"--{k} {v}" for k, v in
                                                         [("frames", cfg.frames), ("size", cfg.size)]),
@@ -171,12 +179,15 @@ def _speed_chart(results, path):
         x = [r["resolution"] for r in rs]
         line, = a.plot(x, [r["ours_corners_ms"] for r in rs], "o-", label=f"ours, {n} cams")
         a.plot(x, [r["open3d_ms"] for r in rs], "s--", color=line.get_color(), label=f"open3d, {n} cams")
-        b.plot(x, [r["speedup_corners"] for r in rs], "o-", color=line.get_color(), label=f"{n} cams")
+        b.plot(x, [r["speedup_corners"] for r in rs], "o-", color=line.get_color(), label=f"{n} cams, end to end")
+        b.plot(x, [r["speedup_corners_vs_carve_calls"] for r in rs], "s--", color=line.get_color(),
+               label=f"{n} cams, vs carve calls only")
     a.set(xscale="log", yscale="log", xlabel="R (R^3-equivalent grid)", ylabel="ms per frame",
-          title="visual hull carving (same rule as open3d)")
+          title="carving, same rule as open3d (corners)")
     a.set_xticks(sorted({r["resolution"] for r in results}), [str(r) for r in sorted({r["resolution"] for r in results})])
     b.axhline(20, color="grey", lw=0.8, ls=":")
-    b.set(xscale="log", xlabel="R", ylabel="speed-up over open3d carve_silhouette", title="speed-up")
+    b.set(xscale="log", xlabel="R", ylabel="speed-up over open3d (same rule)",
+          title="speed-up (open3d end to end, or its carve calls only)")
     b.set_xticks(sorted({r["resolution"] for r in results}), [str(r) for r in sorted({r["resolution"] for r in results})])
     from matplotlib.ticker import NullFormatter
 
@@ -258,11 +269,14 @@ def _accuracy_chart(results, path):
 
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
     keys = [("shadow_iou_mean", "hull vs true canonical shadow IoU", 0.95),
-            ("g_err_cm_mean", "g error, mean (cm)", 3.0), ("h_err_pct_mean", "h error, mean (%)", 3.0)]
+            ("g_err_cm_mean", "g error, mean (solid) and median (dashed), cm", 3.0),
+            ("h_err_pct_mean", "h error, mean (%)", 3.0)]
     for ax, (key, title, target) in zip(axes, keys):
         for ch in dict.fromkeys(r["character"] for r in results):
             rs = [r for r in results if r["character"] == ch]
-            ax.plot([r["cameras"] for r in rs], [r[key] for r in rs], "o-", label=ch)
+            line, = ax.plot([r["cameras"] for r in rs], [r[key] for r in rs], "o-", label=ch)
+            if key == "g_err_cm_mean":
+                ax.plot([r["cameras"] for r in rs], [r["g_err_cm_median"] for r in rs], "s--", color=line.get_color())
         ax.axhline(target, color="grey", ls=":", lw=0.8)
         ax.set(xlabel="cameras", title=title)
         ax.set_xticks(sorted({r["cameras"] for r in results}))

@@ -42,7 +42,7 @@ def _figure_scene(camera, light, samples, n=256):
     return ss, frame, (v, f), tex
 
 
-def hard_vs_soft(out: Path, width: int = 320, samples: int = 32, radius: float = 0.35) -> dict:
+def hard_vs_soft(out: Path, width: int = 320, samples: int = 32, radius: float = 0.12) -> dict:
     """Canonical-gobo renders: hard point light, soft sphere light, soft area light, side by side."""
     from recon.raster import rasterize_silhouette
     from studio.render.composite import composite
