@@ -72,62 +72,94 @@ class Hull:
 
 
 def _fill(occ, cells, block: int) -> None:
-    """Set the ``block``^3 voxels of each (M, 3) cell in ``occ`` (dims multiples of block)."""
-    if len(cells) == 0:
+    """Set the ``block``^3 voxels of each cell of (3, M) ``cells`` in ``occ`` (dims multiples of block)."""
+    if cells.shape[1] == 0:
         return
     px, py, pz = occ.shape
     view = occ.reshape(px // block, block, py // block, block, pz // block, block)
-    view[cells[:, 0], :, cells[:, 1], :, cells[:, 2], :] = True
+    view[cells[0], :, cells[1], :, cells[2], :] = True
 
 
 def _children(cells, pending, block, dims):
-    """(M, 3) cells at ``block`` and their (M, C) pending flags -> the children in the grid, and theirs."""
-    children = (2 * cells[:, None, :] + _CHILD[None]).reshape(-1, 3)
-    inside = np.all(children * (block // 2) < np.asarray(dims), axis=1)
-    return children[inside], np.repeat(pending, 8, axis=0)[inside]
+    """(3, M) cells at ``block`` and their (C, M) pending flags -> the children in the grid, and theirs."""
+    children = (2 * cells[:, :, None] + _CHILD.T[:, None, :]).reshape(3, -1)
+    pending = np.repeat(pending, 8, axis=1)
+    if children.shape[1] == 0:
+        return children, pending
+    limit = -(-np.asarray(dims) // (block // 2))  # children per axis that start inside the grid
+    inside = None
+    for a in range(3):
+        if 2 * int(cells[a].max()) + 2 > limit[a]:
+            ok = children[a] < limit[a]
+            inside = ok if inside is None else inside & ok
+    if inside is None:
+        return children, pending
+    return _select(children, inside), _select(pending, inside)
 
 
-def _sample_centers(cells, block, dims, sample):
-    """(M, 3) cells at ``block`` -> (M, 3) lattice index of each cell's sample-box centre."""
-    lo = cells * block
-    hi = np.minimum(lo + block - 1, np.asarray(dims) - 1)
-    return lo + hi + 1  # (2 lo + 1 + 2 hi + 1) / 2 for centres, (2 lo + 2 hi + 2) / 2 for corners
+def _select(a, keep):
+    """(K, M) array, (M,) bool -> the (K, M') columns kept (faster than ``a[:, keep]`` in numpy)."""
+    return a.take(np.flatnonzero(keep), axis=1)
 
 
-def _classify_leaves(projectors, grid, cells, pending):
-    """(M, 3) leaf voxels, centre sampling, (M, C) pending -> (M,) bool kept; returns tests made."""
-    q = 2 * cells + 1
-    alive = np.ones(len(cells), bool)
+def _sample_centers(cells, block, grid):
+    """(3, M) cells at ``block`` -> (3, M) float32 centre of each cell's sample box, grid frame (metres).
+
+    Per axis, cell k spans voxels lo = k block .. hi = min(lo + block - 1, n - 1) (the box is
+    clipped to the grid), so its centre is at (lo + hi + 1) / 2 voxels from the origin.
+    """
+    out = np.empty(cells.shape, np.float32)
+    for a in range(3):
+        k = np.arange(int(cells[a].max()) + 1)
+        q = np.minimum(2 * k * block + block, k * block + grid.dims[a])
+        np.take((0.5 * grid.voxel_size * q).astype(np.float32), cells[a], out=out[a])
+    return out
+
+
+def _camera_order(out_rate):
+    """(C,) share of tested cells each classifier carved last level -> the test order, best carvers first."""
+    return np.argsort(-out_rate, kind="stable")
+
+
+def _classify_leaves(projectors, grid, cells, pending, order):
+    """(3, M) leaf voxels, centre sampling, (C, M) pending -> (M,) bool kept; returns tests made."""
+    p = _sample_centers(cells, 1, grid)
+    alive = np.ones(cells.shape[1], bool)
     tests = 0
-    for c, p in enumerate(projectors):
-        idx = np.flatnonzero(pending[:, c] & alive)
+    for c in order:
+        idx = np.flatnonzero(pending[c] & alive)
         tests += len(idx)
         if len(idx):
-            alive[idx[~p.classify_points(q[idx, 0], q[idx, 1], q[idx, 2])]] = False
+            alive[idx[~projectors[c].classify_points(p[0].take(idx), p[1].take(idx), p[2].take(idx))]] = False
     return alive, tests
 
 
-def _classify(projectors, grid, cells, pending, block, sample):
-    """(M, 3) cells, (M, C) pending -> ((M,) int8 status OUT/IN/MIXED, tests made).
+def _classify(projectors, grid, cells, pending, block, sample, order):
+    """(3, M) cells, (C, M) pending -> ((M,) int8 status OUT/IN/MIXED, tests made, (C,) out rates).
 
     A camera that finds a cell wholly inside its silhouette is cleared from the cell's
-    pending flags (its descendants are inside too); only pending cameras test a cell.
+    pending flags (its descendants are inside too); only pending cameras test a cell, in
+    ``order``, and a cell carved by one camera is not tested by the later ones.
     """
-    qc = _sample_centers(cells, block, grid.dims, sample)
+    qc = _sample_centers(cells, block, grid)
     half = 0.5 * grid.voxel_size * (block - 1 if sample == "center" else block)
-    alive = np.ones(len(cells), bool)
+    alive = np.ones(cells.shape[1], bool)
+    out_rate = np.zeros(len(projectors))
     tests = 0
-    for c, p in enumerate(projectors):
-        idx = np.flatnonzero(pending[:, c] & alive)
+    for c in order:
+        idx = np.flatnonzero(pending[c] & alive)
         tests += len(idx)
         if len(idx) == 0:
             continue
-        s = p.classify_boxes(qc[idx], half)
-        alive[idx[s == OUT]] = False
-        pending[idx[s == IN], c] = False
-    status = np.where(pending.any(axis=1), MIXED, IN).astype(np.int8)
+        q = qc if len(idx) == cells.shape[1] else [qc[a].take(idx) for a in range(3)]
+        s = projectors[c].classify_boxes(q[0], q[1], q[2], half)
+        out = idx[s == OUT]
+        alive[out] = False
+        out_rate[c] = len(out) / len(idx)
+        pending[c, idx[s == IN]] = False
+    status = np.where(pending.any(axis=0), MIXED, IN).astype(np.int8)
     status[~alive] = OUT
-    return status, tests
+    return status, tests, out_rate
 
 
 def carve(cameras: list[Camera], masks, grid: Grid, outside: str = "keep", sample: str = "center",
@@ -158,25 +190,27 @@ def carve(cameras: list[Camera], masks, grid: Grid, outside: str = "keep", sampl
     block = 2 ** levels
     nb = -(-np.asarray(grid.dims) // block)
     occ = np.zeros(tuple(nb * block), bool)
-    cells = np.argwhere(np.ones(tuple(nb), bool)).astype(np.int32)
-    pending = np.ones((len(cells), len(projectors)), bool)
+    cells = np.indices(tuple(nb), np.int32).reshape(3, -1)
+    pending = np.ones((len(projectors), cells.shape[1]), bool)
+    order = np.arange(len(projectors))
     tests = 0
-    while len(cells):
+    while cells.shape[1]:
         if sample == "center" and block <= 2:  # point tests of the 8 children beat one box test
             if block == 2:
                 cells, pending = _children(cells, pending, 2, grid.dims)
-            keep, n = _classify_leaves(projectors, grid, cells, pending)
-            _fill(occ, cells[keep], 1)
+            kept, n = _classify_leaves(projectors, grid, cells, pending, order)
+            _fill(occ, _select(cells, kept), 1)
             tests += n
             break
-        status, n = _classify(projectors, grid, cells, pending, block, sample)
+        status, n, out_rate = _classify(projectors, grid, cells, pending, block, sample, order)
+        order = _camera_order(out_rate)
         tests += n
         if block == 1:
-            _fill(occ, cells[status != OUT], 1)  # leaves: anything not carved is kept
+            _fill(occ, _select(cells, status != OUT), 1)  # leaves: anything not carved is kept
             break
-        _fill(occ, cells[status == IN], block)
+        _fill(occ, _select(cells, status == IN), block)
         mixed = status == MIXED
-        cells, pending = _children(cells[mixed], pending[mixed], block, grid.dims)
+        cells, pending = _children(_select(cells, mixed), _select(pending, mixed), block, grid.dims)
         block //= 2
     occ = np.ascontiguousarray(occ[: grid.dims[0], : grid.dims[1], : grid.dims[2]])
     return Hull(occ, grid, [c.name for c in cameras], tests)

@@ -2,17 +2,21 @@
 
 The camera is a pinhole without distortion (distorted cameras are first turned into
 ideal ones with :func:`recon.undistort.ideal_view`). A box (a cell of the carving
-octree) is given by the lattice index (see :mod:`recon.grid`) of its centre and a
-bound on its half-extent. Its centre is projected, and a bound on how far any point of
-the box can land from it (first-order exact for a pinhole: the box's half-extents times
-the projection's sensitivity, divided by the box's nearest depth) gives a pixel box
-that contains the whole projected box. That pixel box is looked up in the mask's
-summed-area table: no mask pixel -> OUTSIDE, all mask pixels -> INSIDE, else MIXED.
-The bound is conservative, so OUTSIDE and INSIDE are never wrong; a loose bound only
-makes more cells MIXED.
+octree) is given by its centre in the grid frame (world minus ``grid.origin``, float32)
+and a bound on its half-extent. Its centre is projected, and a bound on how far any
+point of the box can land from it (first-order exact for a pinhole: the box's
+half-extents times the projection's sensitivity, divided by the box's nearest depth)
+gives a pixel box that contains the whole projected box. That pixel box is looked up in
+the mask's summed-area table: no mask pixel -> OUTSIDE, all mask pixels -> INSIDE, else
+MIXED. The bound is conservative, so OUTSIDE and INSIDE are never wrong; a loose bound
+only makes more cells MIXED.
 
 Pixels outside the image count as silhouette ("keep": that camera cannot say) or as
 background ("carve").
+
+Speed: everything is float32 element-wise arithmetic on the cells a camera still has to
+test. Gathers (``take``, fancy indexing) cost about ten times an arithmetic pass in
+numpy, so the only ones per test are the four summed-area lookups.
 """
 
 from __future__ import annotations
@@ -24,14 +28,16 @@ from recon.grid import Grid
 
 OUT, IN, MIXED = 0, 1, 2
 NEAR = 1e-6
-_FAR = 1e7
 
 
 def summed_area(mask) -> np.ndarray:
     """(H, W) bool -> (H + 1, W + 1) int32 summed-area table (row/column 0 are zeros)."""
     import cv2
 
-    return cv2.integral(np.asarray(mask, bool).view(np.uint8), sdepth=cv2.CV_32S)
+    mask = np.asarray(mask, bool)
+    if mask.size == 0:
+        return np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), np.int32)
+    return cv2.integral(mask.view(np.uint8), sdepth=cv2.CV_32S)
 
 
 class CellProjector:
@@ -40,7 +46,7 @@ class CellProjector:
     Args:
         camera: a camera without distortion.
         mask: (H, W) bool, subject = True, the camera's image size.
-        grid: the voxel grid whose lattice the cells use.
+        grid: the voxel grid whose frame the cell centres use.
         keep_outside: True to treat pixels outside the image as silhouette.
         support: "nearest" (a point covers the pixel it rounds to) or "bilinear" (a point
             covers the 2 x 2 pixels around it, like a bilinear lookup > 0, as in open3d).
@@ -51,29 +57,42 @@ class CellProjector:
             raise ValueError("CellProjector needs an undistorted camera (see recon.undistort.ideal_view)")
         self.camera = camera
         self.mask = np.ascontiguousarray(mask, dtype=bool)
-        self.sat_flat = summed_area(self.mask).ravel()
+        self.box = _bounding_box(self.mask)
+        x0, x1, y0, y1 = self.box
+        self.sat_flat = summed_area(self.mask[y0:y1, x0:x1]).ravel()  # the mask's box only: smaller, faster
         self.keep_outside = keep_outside
         self.bilinear = support == "bilinear"
         self.w, self.h = camera.image_size
-        self.padded = np.pad(self.mask, 1, constant_values=keep_outside).ravel()  # one-pixel policy border
-        KR, Kt = camera.K @ camera.R, camera.K @ camera.t
-        self.KR, self.R2 = KR, camera.R[2]
-        # (3, 2n+1) per axis: contribution of each lattice coordinate to (u z, v z, z)
-        self.terms = [(KR[:, a, None] * grid.lattice(a)[None]) for a in range(3)]
-        self.terms[0] = self.terms[0] + Kt[:, None]
-        self.terms = [t.astype(np.float32) for t in self.terms]
+        self._padded = None
+        KR = camera.K @ camera.R
+        self.KR, self.R2 = KR.astype(np.float32), camera.R[2].astype(np.float32)
+        self.h0 = (KR @ grid.origin + camera.K @ camera.t).astype(np.float32)  # (u z, v z, z) at the grid origin
+        self.r2_norm1 = float(np.abs(camera.R[2]).sum())
 
-    def _homog(self, qx, qy, qz):
-        tx, ty, tz = self.terms
-        return (tx[0, qx] + ty[0, qy] + tz[0, qz], tx[1, qx] + ty[1, qy] + tz[1, qz],
-                tx[2, qx] + ty[2, qy] + tz[2, qz])
+    @property
+    def padded(self) -> np.ndarray:
+        """((H + 2) * (W + 2),) bool: the mask with a one-pixel border of the outside policy's value."""
+        if self._padded is None:
+            self._padded = np.pad(self.mask, 1, constant_values=self.keep_outside).ravel()
+        return self._padded
 
-    def classify_points(self, qx, qy, qz) -> np.ndarray:
-        """(M,) int lattice indices of single sample points -> (M,) bool: on the mask (nearest pixel).
+    def _homog(self, x, y, z):
+        """(M,) float32 grid-frame points -> (u z, v z, z): three (M,) float32."""
+        out, tmp = [], np.empty_like(x)
+        for (a, b, c), h in zip(self.KR, self.h0):
+            s = np.multiply(x, a)
+            s += h
+            s += np.multiply(y, b, out=tmp)
+            s += np.multiply(z, c, out=tmp)
+            out.append(s)
+        return out
+
+    def classify_points(self, x, y, z) -> np.ndarray:
+        """(M,) float32 grid-frame sample points -> (M,) bool: on the mask (nearest pixel).
 
         Points outside the image or behind the camera get the outside policy's value.
         """
-        U, V, Z = self._homog(qx, qy, qz)
+        U, V, Z = self._homog(x, y, z)
         behind = Z <= NEAR
         Z = np.where(behind, 1.0, Z)
         i = np.floor(np.clip(U / Z, -2.0, self.w) + 1.5).astype(np.int32)  # +1: the padded border
@@ -82,65 +101,133 @@ class CellProjector:
         flat[behind] = 0
         return self.padded[flat]
 
-    def classify_boxes(self, qc, half: float) -> np.ndarray:
+    def _spread(self, u, row, zs):
+        """(M,) float32 projected coordinate -> (M,) float32 bound on its change over the box.
+
+        ``sum_k |KR[row, k] - u R2[k]| / zs``: how far ``u`` moves per metre of box half-extent.
+        """
+        (a0, a1, a2), (r0, r1, r2) = self.KR[row], self.R2
+        acc = np.multiply(u, r0)
+        np.subtract(a0, acc, out=acc)
+        np.abs(acc, out=acc)
+        tmp = np.empty_like(acc)
+        for a, r in ((a1, r1), (a2, r2)):
+            np.multiply(u, r, out=tmp)
+            np.subtract(a, tmp, out=tmp)
+            np.abs(tmp, out=tmp)
+            acc += tmp
+        acc /= zs
+        return acc
+
+    def _pixel_range(self, u, du):
+        """(M,) float32 centre and spread -> inclusive float pixel bounds (lo, hi) of the support."""
+        lo = np.subtract(u, du)
+        hi = np.add(u, du)
+        if not self.bilinear:
+            lo += 0.5
+            hi += 0.5
+        np.floor(lo, out=lo)
+        np.floor(hi, out=hi)
+        if self.bilinear:
+            hi += 1.0
+        return lo, hi
+
+    def classify_boxes(self, x, y, z, half: float) -> np.ndarray:
         """Boxes -> (M,) int8 OUT / IN / MIXED.
 
         Args:
-            qc: (M, 3) int lattice indices of each box's centre.
+            x, y, z: (M,) float32 box centres, grid frame (world minus ``grid.origin``).
             half: the boxes' largest half-extent in metres (a bound, per axis).
         """
-        U, V, Z = self._homog(qc[:, 0], qc[:, 1], qc[:, 2])
-        dz = half * float(np.abs(self.R2).sum())
-        ok = Z - dz > NEAR
-        zc = np.where(ok, Z, 1.0)
-        zs = np.where(ok, Z - dz, 1.0) / half
-        u, v = U / zc, V / zc
-        (a0, a1, a2), (b0, b1, b2), (r0, r1, r2) = self.KR[0], self.KR[1], self.R2
-        du = (np.abs(a0 - u * r0) + np.abs(a1 - u * r1) + np.abs(a2 - u * r2)) / zs
-        dv = (np.abs(b0 - v * r0) + np.abs(b1 - v * r1) + np.abs(b2 - v * r2)) / zs
-        off = 0.0 if self.bilinear else 0.5
-        i0, j0 = np.floor(u - du + off), np.floor(v - dv + off)
-        i1, j1 = np.floor(u + du + off) + self.bilinear, np.floor(v + dv + off) + self.bilinear
+        U, V, Z = self._homog(x, y, z)
+        dz = half * self.r2_norm1
+        zs = Z - dz
+        ok = zs > NEAR
+        all_ok = bool(ok.all())
+        if not all_ok:
+            Z = np.where(ok, Z, 1.0)
+            zs = np.where(ok, zs, 1.0)
+        zs /= half
+        U /= Z
+        V /= Z
+        i0, i1 = self._pixel_range(U, self._spread(U, 0, zs))
+        j0, j1 = self._pixel_range(V, self._spread(V, 1, zs))
         status = self._box_status(i0, i1, j0, j1)
-        status[~ok] = MIXED
-        status[Z + dz <= NEAR] = IN if self.keep_outside else OUT  # wholly behind the camera
+        if not all_ok:
+            status[~ok] = MIXED
+            status[Z + dz <= NEAR] = IN if self.keep_outside else OUT  # wholly behind the camera
         return status
 
     def _box_status(self, i0, i1, j0, j1) -> np.ndarray:
-        """Pixel boxes (M,) float inclusive bounds -> (M,) int8 status from the summed-area table."""
+        """Pixel boxes (M,) float32 inclusive bounds -> (M,) int8 status from the summed-area table.
+
+        Integer logic: ``count`` mask pixels among the box's ``area`` in-image pixels; the box
+        is ``full`` when it lies wholly in the image. Out-of-image pixels count as silhouette
+        with "keep", as background with "carve".
+        """
         w, h = self.w, self.h
-        i0, i1, j0, j1 = (np.clip(x, -_FAR, _FAR) for x in (i0, i1, j0, j1))
-        a0, a1 = np.clip(i0, 0, w).astype(np.int32), np.clip(i1 + 1, 0, w).astype(np.int32)
-        b0, b1 = np.clip(j0, 0, h).astype(np.int32) * (w + 1), np.clip(j1 + 1, 0, h).astype(np.int32) * (w + 1)
-        s = self.sat_flat
-        count = (s.take(b1 + a1) - s.take(b0 + a1) - s.take(b1 + a0) + s.take(b0 + a0)).astype(np.float64)
-        area = (i1 - i0 + 1) * (j1 - j0 + 1)
-        if self.keep_outside:
-            count += area - (a1 - a0) * ((b1 - b0) // (w + 1))
+        i1 += 1  # exclusive ends from here on
+        j1 += 1
+        full = len(i0) == 0 or (i0.min() >= 0 and j0.min() >= 0 and i1.max() <= w and j1.max() <= h)
+        if full:
+            area = ((i1 - i0) * (j1 - j0)).astype(np.int32)
+        else:  # some boxes leave the image
+            full = (i0 >= 0) & (j0 >= 0) & (i1 <= w) & (j1 <= h)
+            area = ((np.clip(i1, 0, w) - np.clip(i0, 0, w)) * (np.clip(j1, 0, h) - np.clip(j0, 0, h))).astype(np.int32)
+        count = self._count(i0, i1, j0, j1)
         status = np.full(len(i0), MIXED, np.int8)
-        status[count <= 0] = OUT
-        status[count >= area] = IN
+        if self.keep_outside:
+            status[(count == 0) & full] = OUT
+            status[count >= area] = IN
+        else:
+            status[count == 0] = OUT
+            status[(count >= area) & full] = IN
         return status
+
+    def _count(self, i0, i1, j0, j1) -> np.ndarray:
+        """(M,) float32 pixel boxes [i0, i1) x [j0, j1), modified in place -> (M,) int32 mask pixels in them."""
+        x0, x1, y0, y1 = self.box
+        for a, o, n in ((i0, x0, x1 - x0), (i1, x0, x1 - x0), (j0, y0, y1 - y0), (j1, y0, y1 - y0)):
+            a -= o  # into the mask box's frame, clipped to it
+            np.maximum(a, 0, out=a)
+            np.minimum(a, n, out=a)
+        a0, a1, b0, b1 = (v.astype(np.int32) for v in (i0, i1, j0, j1))
+        b0 *= x1 - x0 + 1
+        b1 *= x1 - x0 + 1
+        s = self.sat_flat
+        count = s.take(b1 + a1)
+        count -= s.take(b0 + a1)
+        count -= s.take(b1 + a0)
+        count += s.take(b0 + a0)
+        return count
+
+
+def _bounding_box(mask) -> tuple[int, int, int, int]:
+    """(H, W) bool -> (x0, x1, y0, y1): the half-open pixel box of its True pixels ((0, 0, 0, 0) if none)."""
+    cols, rows = np.flatnonzero(mask.any(axis=0)), np.flatnonzero(mask.any(axis=1))
+    if len(cols) == 0:
+        return 0, 0, 0, 0
+    return int(cols[0]), int(cols[-1]) + 1, int(rows[0]), int(rows[-1]) + 1
 
 
 class FloorClassifier:
     """The half-space above ``floor`` as a classifier with :class:`CellProjector`'s interface."""
 
     def __init__(self, floor, grid: Grid):
-        self.normal, self.offset = floor.normal, floor.offset
-        self.lattice = [grid.lattice(a) for a in range(3)]
+        self.normal = np.asarray(floor.normal, float)
+        self.d0 = float(self.normal @ grid.origin - floor.offset)  # signed distance at the grid origin
 
-    def _distance(self, qx, qy, qz):
-        n, lat = self.normal, self.lattice
-        return n[0] * lat[0][qx] + n[1] * lat[1][qy] + n[2] * lat[2][qz] - self.offset
+    def _distance(self, x, y, z):
+        n = self.normal
+        return n[0] * x.astype(float) + n[1] * y.astype(float) + n[2] * z.astype(float) + self.d0
 
-    def classify_points(self, qx, qy, qz) -> np.ndarray:
-        """(M,) lattice indices -> (M,) bool: on or above the floor."""
-        return self._distance(qx, qy, qz) >= 0
+    def classify_points(self, x, y, z) -> np.ndarray:
+        """(M,) float32 grid-frame points -> (M,) bool: on or above the floor."""
+        return self._distance(x, y, z) >= 0
 
-    def classify_boxes(self, qc, half: float) -> np.ndarray:
-        """(M, 3) box centres, half-extent bound -> (M,) int8 OUT (below) / IN (above) / MIXED."""
-        d = self._distance(qc[:, 0], qc[:, 1], qc[:, 2])
+    def classify_boxes(self, x, y, z, half: float) -> np.ndarray:
+        """(M,) float32 grid-frame box centres, half-extent bound -> (M,) int8 OUT (below) / IN (above) / MIXED."""
+        d = self._distance(x, y, z)
         r = half * float(np.abs(self.normal).sum())
         status = np.full(len(d), MIXED, np.int8)
         status[d + r < 0] = OUT

@@ -103,3 +103,43 @@ def test_corner_sampling_agrees_with_open3d(person):
     ours = carve(cams, masks, grid, sample="corners").occupancy
     assert occupancy_iou(ours, open3d_carve(cams, masks, grid)) >= 0.98
     assert np.all(ours >= carve(cams, masks, grid).occupancy)  # conservative: contains the centre hull
+
+
+def _dense_corner_rule(cams, masks, grid, keep):
+    """Voxels with, in every camera, a corner whose 2 x 2 bilinear pixels touch the mask (or leave the image, with keep)."""
+    nx, ny, nz = grid.dims
+    idx = np.stack(np.meshgrid(np.arange(nx + 1), np.arange(ny + 1), np.arange(nz + 1), indexing="ij"), -1)
+    corners = grid.origin + idx.reshape(-1, 3) * grid.voxel_size
+    kept = np.ones(grid.dims, bool)
+    for cam, m in zip(cams, masks):
+        uv, z = cam.project_with_depth(corners)
+        assert np.all(z > 0)
+        i, j = np.floor(uv[:, 0]).astype(int), np.floor(uv[:, 1]).astype(int)
+        hit = np.zeros(len(corners), bool)
+        for di in (0, 1):
+            for dj in (0, 1):
+                ii, jj = i + di, j + dj
+                inside = (ii >= 0) & (ii < cam.width) & (jj >= 0) & (jj < cam.height)
+                hit[inside] |= m[jj[inside], ii[inside]]
+                hit |= keep & ~inside
+        h = hit.reshape(nx + 1, ny + 1, nz + 1)
+        any_corner = np.zeros(grid.dims, bool)
+        for a in (0, 1):
+            for b in (0, 1):
+                for c in (0, 1):
+                    any_corner |= h[a:a + nx, b:b + ny, c:c + nz]
+        kept &= any_corner
+    return kept
+
+
+@pytest.mark.parametrize("outside", ["keep", "carve"])
+def test_corner_hull_contains_the_dense_corner_rule(person, outside):
+    v, f, cams, masks = person
+    close = Camera.look_at([1.2, 0, 1.5], [0, 0, 1.5], fov_deg=40, image_size=(320, 240), name="close")
+    cams2, masks2 = cams + [close], masks + [rasterize_silhouette(v, f, close)]  # the legs leave its frame
+    grid = Grid.from_box(*frustum_bounds(cams, masks), 33)
+    ref = _dense_corner_rule(cams2, masks2, grid, outside == "keep")
+    ours = carve(cams2, masks2, grid, outside=outside, sample="corners").occupancy
+    assert ref.sum() > 500
+    assert np.all(ours >= ref)  # conservative: no voxel the corner rule keeps is carved
+    assert ours.sum() <= 1.3 * ref.sum()  # and not much more
