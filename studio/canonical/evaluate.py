@@ -76,7 +76,7 @@ def score(preds: dict[str, np.ndarray], ref, theta) -> dict:
             "summary": {k: summarize(v) for k, v in s.items()},
             "theta_bins": {"edges": THETA_EDGES.tolist(), "dice_mean": bins["mean"].tolist(),
                            "dice_std": bins["std"].tolist(), "count": bins["count"].tolist()},
-            "per_entry": {k: np.asarray(v).tolist() for k, v in s.items()},
+            "per_entry": {k: np.round(np.asarray(v, float), 4).tolist() for k, v in s.items()},
         }
     return result
 
