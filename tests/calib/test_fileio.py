@@ -1,0 +1,35 @@
+import os
+import stat
+
+import pytest
+
+from calib.errors import InputError
+from calib.fileio import atomic_path, check_writable, write_json_atomic, write_text_atomic
+
+
+def test_existing_file_is_not_overwritten_without_force(tmp_path):
+    path = tmp_path / "a.json"
+    write_json_atomic(path, {"a": 1})
+    with pytest.raises(InputError, match="already exists"):
+        write_json_atomic(path, {"a": 2}, force=False)
+    assert check_writable(path, force=True) == path
+
+
+def test_failed_write_leaves_nothing_behind(tmp_path):
+    path = tmp_path / "b.txt"
+    write_text_atomic(path, "old")
+    with pytest.raises(RuntimeError):
+        with atomic_path(path) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("crash")
+    assert path.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.txt"]
+
+
+def test_atomic_files_get_the_usual_permissions(tmp_path):
+    mask = os.umask(0o022)
+    try:
+        path = write_text_atomic(tmp_path / "a.txt", "x")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644
