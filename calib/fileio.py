@@ -45,6 +45,22 @@ def _umask() -> int:
     return mask
 
 
+def read_json(path, what: str = "file"):
+    """The JSON value in ``path``; one-line InputError if it is missing or not valid JSON.
+
+    ``what`` names the file in the message, e.g. "scene file" -> "PATH: scene file not found".
+    """
+    import math
+
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(), parse_constant=lambda c: math.nan)
+    except (FileNotFoundError, IsADirectoryError):
+        raise InputError(f"{path}: {what} not found") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise InputError(f"{path}: not valid JSON ({e})") from None
+
+
 def write_text_atomic(path, text: str, force: bool = True) -> Path:
     """Write ``text`` to ``path`` atomically."""
     with atomic_path(path, force) as tmp:

@@ -73,7 +73,6 @@ def _export(cfg, job, summary) -> None:
     from studio.render.render_sequence import TextureSource, load_hull
     from studio.render.scene import ShadowScene
     from studio.sequence.loader import open_sequence
-    from calib.virtual import CanonicalFrame
 
     seq = open_sequence(job.seq_dir, job.calib)
     camera = job.quality.render_camera(seq.camera(summary["camera"]))

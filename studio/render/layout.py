@@ -18,7 +18,6 @@ subject's shadow runs across the floor, onto the bunny and up the first wall; a
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -128,13 +127,10 @@ def _vec(value, n: int, what: str, path) -> tuple:
 
 def load_layout(path, base: Layout) -> Layout:
     """``base`` with the parts that the ``scene.json`` at ``path`` gives replaced (see module doc)."""
+    from calib.fileio import read_json
+
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: scene file not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise InputError(f"{path}: not valid JSON ({e})") from None
+    data = read_json(path, "scene file")
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")
     out = base

@@ -13,7 +13,6 @@ exposure whatever the distance (inverse-square law).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -66,13 +65,10 @@ class LightSpec:
 
 def load_lights(path) -> list[LightSpec]:
     """The lights of a ``lights.json`` (module doc); InputError naming the file on bad input."""
+    from calib.fileio import read_json
+
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: lights file not found") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise InputError(f"{path}: not valid JSON ({e})") from None
+    data = read_json(path, "lights file")
     items = data.get("lights") if isinstance(data, dict) else data
     if not isinstance(items, list) or not items:
         raise InputError(f"{path}: expected {{\"lights\": [...]}} with at least one light")

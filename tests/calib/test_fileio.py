@@ -33,3 +33,14 @@ def test_atomic_files_get_the_usual_permissions(tmp_path):
     finally:
         os.umask(mask)
     assert stat.S_IMODE(path.stat().st_mode) == 0o644
+
+
+def test_read_json_errors_name_the_file(tmp_path):
+    from calib.fileio import read_json
+
+    with pytest.raises(InputError, match="scene file not found"):
+        read_json(tmp_path / "none.json", "scene file")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{oops")
+    with pytest.raises(InputError, match=r"bad\.json: not valid JSON"):
+        read_json(bad)
