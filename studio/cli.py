@@ -21,6 +21,15 @@ def discover_commands() -> list[Command]:
     return found
 
 
+GROUP_HELP = {
+    ("bench",): "benchmarks that write JSON and a chart",
+    ("calib",): "import, calibrate and inspect cameras (calib.json)",
+    ("render",): "Cycles renders of hull and canonical shadows",
+    ("sequence",): "check a sequence folder",
+    ("synth",): "synthetic sequences and training data",
+}
+
+
 def build_parser(commands: list[Command]) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="studio", description=(
         "Cast shadows of filmed performers from their silhouettes, rendered with Blender Cycles."))
@@ -37,8 +46,8 @@ def build_parser(commands: list[Command]) -> argparse.ArgumentParser:
             if parent not in groups:
                 groups[parent] = parsers[parent].add_subparsers(dest=f"cmd{depth - 1}", metavar="COMMAND")
             is_leaf = depth == len(cmd.path)
-            parsers[key] = groups[parent].add_parser(key[-1], help=cmd.help if is_leaf else None,
-                                                     description=cmd.help if is_leaf else None)
+            text = cmd.help if is_leaf else GROUP_HELP.get(key)
+            parsers[key] = groups[parent].add_parser(key[-1], help=text, description=text)
             if is_leaf:
                 add_config_arguments(parsers[key], cmd.config)
                 parsers[key].set_defaults(_command=cmd)
