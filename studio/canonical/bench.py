@@ -88,12 +88,9 @@ def run_bench(models: dict[str, ModelConfig], batches=(1, 8), device: str = "cpu
 
 def bench_chart(result: dict, path) -> None:
     """Bar chart of ms/frame per model and batch size."""
-    import matplotlib
+    from reports.charts import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from calib.fileio import atomic_path
+    plt = pyplot()
 
     rows = result["results"]
     names = list(dict.fromkeys(r["model"] for r in rows))
@@ -110,6 +107,4 @@ def bench_chart(result: dict, path) -> None:
     ax.legend()
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    with atomic_path(path, force=True) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

@@ -93,12 +93,9 @@ def markdown_table(result: dict) -> str:
 
 def theta_chart(result: dict, path) -> Path:
     """Dice@0.5 per 10-degree theta bin, one line per method (the paper's Fig. 6)."""
-    import matplotlib
+    from reports.charts import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from calib.fileio import atomic_path
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
     centres = THETA_EDGES[:-1] + 5
@@ -114,9 +111,7 @@ def theta_chart(result: dict, path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    with atomic_path(path, force=True) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
     return Path(path)
 
 

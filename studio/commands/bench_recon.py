@@ -168,10 +168,9 @@ def run_bench_recon(cfg: BenchReconConfig) -> dict:
 
 
 def _speed_chart(results, path):
-    import matplotlib
+    from reports.charts import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     for n in sorted({r["cameras"] for r in results}):
@@ -196,9 +195,7 @@ def _speed_chart(results, path):
     a.legend(fontsize=7)
     b.legend(fontsize=7)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def _accuracy_case(seq, names, lights, cfg) -> dict:
@@ -262,10 +259,9 @@ def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
 
 
 def _accuracy_chart(results, path):
-    import matplotlib
+    from reports.charts import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
     keys = [("shadow_iou_mean", "hull vs true canonical shadow IoU", 0.95),
@@ -289,9 +285,7 @@ def _accuracy_chart(results, path):
     ax.axhline(0.95, color="grey", ls=":", lw=0.8)
     ax.set(xlabel="light elevation seen from O (deg)", title="IoU by light elevation, 8 cameras")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 COMMANDS = [

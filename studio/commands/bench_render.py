@@ -85,10 +85,9 @@ def run(cfg: BenchRenderConfig) -> None:
 
 
 def _chart(res: dict, path: Path) -> None:
-    import matplotlib
+    from reports.charts import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     one = res["one_light"]
     labels = ["render none", "render hull", "render canonical", "update+render", "rebuild+render",
@@ -104,9 +103,7 @@ def _chart(res: dict, path: Path) -> None:
     ax.set_xlabel(f"seconds per frame ({res['width']}x{res['height']}, {res['samples']} spp, denoised, CPU)")
     ax.invert_yaxis()
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 COMMANDS = [Command(("bench", "render"), BenchRenderConfig, run,
