@@ -135,7 +135,7 @@ def _warm_up(seq, frame):
 
 
 def run_bench_recon(cfg: BenchReconConfig) -> dict:
-    from calib.fileio import check_writable, write_json_atomic
+    from calib.fileio import check_writable
     from studio.console import info, progress
     from studio.sequence import open_sequence
 
@@ -161,9 +161,17 @@ def run_bench_recon(cfg: BenchReconConfig) -> dict:
                                                         [("frames", cfg.frames), ("size", cfg.size)]),
            "sequence": str(cfg.seq) if cfg.seq else f"synthetic {cfg.character}, {max(cfg.cameras)}-camera ring",
            "image_size": list(seq.rig[seq.names[0]].image_size), "frames": len(frames), "results": results}
-    write_json_atomic(cfg.out, doc)
-    _speed_chart(results, cfg.out.with_suffix(".png"))
-    info(f"wrote {cfg.out} and {cfg.out.with_suffix('.png')}")
+    return _publish(cfg.out, doc, _speed_chart)
+
+
+def _publish(out, doc: dict, chart) -> dict:
+    """Write the bench's JSON to ``out`` and its chart beside it (same name, .png)."""
+    from calib.fileio import write_json_atomic
+    from studio.console import info
+
+    write_json_atomic(out, doc)
+    chart(doc["results"], out.with_suffix(".png"))
+    info(f"wrote {out} and {out.with_suffix('.png')}")
     return doc
 
 
@@ -171,7 +179,6 @@ def _speed_chart(results, path):
     from reports.charts import pyplot, save_figure
 
     plt = pyplot()
-
     fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
     for n in sorted({r["cameras"] for r in results}):
         rs = [r for r in results if r["cameras"] == n]
@@ -223,7 +230,7 @@ def _accuracy_sequence(spec: str, cfg, tmp: Path) -> Path:
 
 
 def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
-    from calib.fileio import check_writable, write_json_atomic
+    from calib.fileio import check_writable
     from recon.accuracy import appc_lights
     from studio.console import info
     from studio.sequence import open_sequence
@@ -252,17 +259,13 @@ def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
                 "--cameras " + " ".join(map(str, cfg.cameras))]),
            "lights": "paper App. C: 2-5 m from the hip horizontally, 1.75-3.5 m above the floor, uniform azimuth",
            "resolution": cfg.resolution, "texture_size": cfg.texture_size, "results": results}
-    write_json_atomic(cfg.out, doc)
-    _accuracy_chart(results, cfg.out.with_suffix(".png"))
-    info(f"wrote {cfg.out} and {cfg.out.with_suffix('.png')}")
-    return doc
+    return _publish(cfg.out, doc, _accuracy_chart)
 
 
 def _accuracy_chart(results, path):
     from reports.charts import pyplot, save_figure
 
     plt = pyplot()
-
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
     keys = [("shadow_iou_mean", "hull vs true canonical shadow IoU", 0.95),
             ("g_err_cm_mean", "g error, mean (solid) and median (dashed), cm", 3.0),
