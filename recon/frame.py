@@ -25,6 +25,7 @@ from recon.mesh import Mesh, hull_mesh
 from recon.pointtest import HullTest
 from recon.resolution import footprint
 from recon.subject import CONTACT_TOL, contact_point
+from recon.surface import SilhouetteDistance
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,8 @@ class HullOptions:
         sample: "center" or "corners" (see :mod:`recon.carve`).
         smooth: Taubin iterations.
         budget: triangle budget (0: no decimation).
+        subvoxel: place the surface inside the boundary voxels by the silhouettes' signed
+            distances (:mod:`recon.surface`) instead of halfway between voxel centres.
     """
 
     resolution: int = 128
@@ -44,6 +47,7 @@ class HullOptions:
     sample: str = "center"
     smooth: int = 10
     budget: int = 0
+    subvoxel: bool = True
 
 
 @dataclass(eq=False)
@@ -123,7 +127,9 @@ def reconstruct_frame(cameras: list[Camera], masks, floor: Plane, options: HullO
     t0 = time.perf_counter()
     pieces = supported_pieces(hull.occupancy, hull.grid, cameras)
     t1 = time.perf_counter()
-    mesh = hull_mesh(pieces.occupancy, hull.grid, options.smooth, options.budget, largest_only=False)
+    distance = SilhouetteDistance(cameras, masks, options.outside == "keep") if options.subvoxel else None
+    mesh = hull_mesh(pieces.occupancy, hull.grid, options.smooth, options.budget, largest_only=False,
+                     distance=distance)
     t2 = time.perf_counter()
     g, h = hull_root(cameras, masks, floor, pieces, hull.grid, mesh, options.outside)
     ms.update(pieces=1e3 * (t1 - t0), mesh=1e3 * (t2 - t1), subject=1e3 * (time.perf_counter() - t2))

@@ -50,14 +50,25 @@ def largest_component(occupancy) -> np.ndarray:
     return labels == int(np.argmax(sizes))
 
 
-def marching_cubes(occupancy, grid: Grid) -> Mesh:
-    """(nx, ny, nz) bool on ``grid`` -> the iso-surface halfway between inside and outside voxel centres."""
+def marching_cubes(occupancy, grid: Grid, distance=None) -> Mesh:
+    """(nx, ny, nz) bool on ``grid`` -> its iso-surface (world).
+
+    Without ``distance`` the surface lies halfway between inside and outside voxel centres;
+    with it (callable (N, 3) world -> (N,) signed metres, e.g. :class:`recon.surface.SilhouetteDistance`)
+    it lies where that distance is zero, within the same voxels (:func:`recon.surface.surface_field`).
+    """
     from skimage import measure
 
     if not np.any(occupancy):
         raise InputError("meshing: the hull is empty")
-    vol = np.pad(np.asarray(occupancy, np.float32), 1)
-    v, f, _, _ = measure.marching_cubes(vol, level=0.5, spacing=(grid.voxel_size,) * 3)
+    if distance is None:
+        vol, level = np.pad(np.asarray(occupancy, np.float32), 1), 0.5
+    else:
+        from recon.surface import surface_field
+
+        vol = np.pad(surface_field(occupancy, grid, distance), 1, constant_values=-grid.voxel_size)
+        level = 0.0
+    v, f, _, _ = measure.marching_cubes(vol, level=level, spacing=(grid.voxel_size,) * 3)
     v = v + grid.origin + (0.5 - 1.0) * grid.voxel_size  # padded index 1 is voxel 0, whose centre is +0.5
     return Mesh(v, f[:, ::-1].astype(np.int64))  # skimage faces point inward for level sets of occupancy
 
@@ -97,13 +108,15 @@ def crop(occupancy, grid: Grid) -> tuple[np.ndarray, Grid]:
     return occupancy[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]], sub
 
 
-def hull_mesh(occupancy, grid: Grid, smooth: int = 10, budget: int = 0, largest_only: bool = True) -> Mesh:
+def hull_mesh(occupancy, grid: Grid, smooth: int = 10, budget: int = 0, largest_only: bool = True,
+              distance=None) -> Mesh:
     """Occupancy -> largest component (unless ``largest_only`` is False: the pieces are already chosen,
-    see :mod:`recon.components`) -> marching cubes -> Taubin (``smooth`` iterations) -> decimation."""
+    see :mod:`recon.components`) -> marching cubes (on ``distance`` when given, see
+    :func:`marching_cubes`) -> Taubin (``smooth`` iterations) -> decimation."""
     occ, sub = crop(occupancy, grid)
     if largest_only:
         occ = largest_component(occ)
-    return decimate(taubin(marching_cubes(occ, sub), smooth), budget)
+    return decimate(taubin(marching_cubes(occ, sub, distance), smooth), budget)
 
 
 def write_ply(path, mesh: Mesh, force: bool = True):

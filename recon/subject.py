@@ -1,20 +1,26 @@
-"""The subject's floor contact point g and height h from its hull, and the floor when calib.json has none.
+"""The subject's floor contact point g and height h, and the floor when calib.json has none.
 
-Definitions (the same as the synthetic truth's, :mod:`studio.synth.sequence`; world frame,
-up = the floor's normal):
+Definitions (world frame, up = the floor's normal), shared by the synthetic truth
+(:func:`mesh_root` of the posed mesh, :mod:`studio.synth.sequence`) and the hull:
 
-- h: the hull's extent along up above the floor, ``max(up . v) - floor offset``;
-- g: the mean of the hull points within ``tol`` of the lowest one (the contact patch),
-  projected onto the floor.
+- h: the extent along up above the floor, ``max(up . v) - floor offset``;
+- g: the centroid of the subject's *footprint* in the contact band: the part of the body
+  within ``CONTACT_TOL`` (5 cm) of its lowest point, seen from straight above, weighted by
+  area and put on the floor.
 
-:func:`subject_root` applies that to the hull mesh's vertices. :func:`contact_point` is the g
-the pipeline uses: the same slab (``CONTACT_TOL`` above the hull's lowest point, or
-above the floor where the hull is clipped by it; thicker where the hull is coarser, see
-:func:`recon.frame.hull_root`), measured on the hull itself with the
-continuous point test of :mod:`recon.pointtest` instead of on the voxel-quantised mesh,
-and weighted by the hull's volume in the slab (the truth's vertex mean is a mean over
-the contact patch; a uniform point sample of the patch is the hull's equivalent). A toe
-that only dips into the slab weighs little; a sole flat on the floor weighs its area.
+Why a footprint and a 5 cm band: the "lowest point" of a pair of feet is ill-posed. Any
+sole vertex may be lowest by a millimetre, so a thin slab jumps between the feet from
+frame to frame, and a vertex mean weighs a foot by its tessellation (the low-poly
+RobotExpressive has 3-4 vertices at a toe). A visual hull cannot tell a foot on the floor
+from one lifted a few centimetres either: the cameras look down, so the hull fills the
+wedge under a raised foot down to the floor. Within a 5 cm band both feet of a double
+stance count, each by the floor area it covers, which the hull measures about as well
+as the mesh does.
+
+:func:`contact_point` is the hull's g: the same band above the hull's lowest point, measured
+on the hull itself with the continuous point test of :mod:`recon.pointtest` (finer than the
+voxels), as the floor area of the sample columns that hold a hull point in the band.
+:func:`subject_root` is the fallback for a bare point set: the mean of its points in the band.
 """
 
 from __future__ import annotations
@@ -27,17 +33,52 @@ from calib.camera import Camera
 from calib.errors import InputError
 from calib.plane import Plane
 
-CONTACT_TOL = 0.01
+CONTACT_TOL = 0.05  # metres above the lowest point that count as the contact band
+FOOTPRINT_CELL = 0.002  # metres: the floor raster of a mesh's footprint
 
 
 def subject_root(vertices, floor: Plane, tol: float = CONTACT_TOL) -> tuple[np.ndarray, float]:
-    """(V, 3) world hull vertices -> (g (3,) world on the floor, h metres)."""
+    """(V, 3) world points -> (g (3,) world on the floor: the mean of the points in the contact band, h metres)."""
     v = np.asarray(vertices, float).reshape(-1, 3)
     if len(v) == 0:
         raise InputError("subject: the hull has no vertices")
     height = floor.signed_distance(v)
     contact = v[height <= height.min() + tol]
     g = floor.project_points(contact.mean(axis=0, keepdims=True))[0]
+    return g, float(height.max())
+
+
+def mesh_root(vertices, faces, floor: Plane, band: float = CONTACT_TOL,
+              cell: float = FOOTPRINT_CELL) -> tuple[np.ndarray, float]:
+    """(V, 3) world vertices and (F, 3) int faces of a mesh -> (g (3,) world on the floor, h metres).
+
+    g is the area centroid of the footprint of the mesh's part within ``band`` of its lowest point
+    (the module docstring): the triangles are clipped at that height, seen from above and filled
+    on a floor raster of ``cell`` metres.
+    """
+    import cv2
+    from trimesh.intersections import slice_faces_plane
+
+    v = np.asarray(vertices, float).reshape(-1, 3)
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    if len(v) == 0 or len(f) == 0:
+        raise InputError("subject: the mesh has no triangles")
+    height = floor.signed_distance(v)
+    top = floor.project_points(v[:1])[0] + (height.min() + band) * floor.normal
+    low_v, low_f = slice_faces_plane(v, f, -floor.normal, top)[:2]
+    if len(low_f) == 0:
+        return subject_root(v, floor, band)
+    axes = floor_axes(floor.normal)
+    tri = (low_v @ axes.T)[low_f]                                  # (T, 3, 2) floor coordinates
+    lo = tri.reshape(-1, 2).min(axis=0) - 2 * cell
+    size = np.ceil((tri.reshape(-1, 2).max(axis=0) - lo) / cell).astype(int) + 3
+    raster = np.zeros((size[1], size[0]), np.uint8)
+    cv2.fillPoly(raster, list(np.round((tri - lo) / cell * 16).astype(np.int32)), 1, shift=4)
+    rows, cols = np.nonzero(raster)
+    if len(rows) == 0:
+        return subject_root(v, floor, band)
+    uv = lo + np.array([cols.mean(), rows.mean()]) * cell
+    g = floor.project_points((uv[0] * axes[0] + uv[1] * axes[1])[None])[0]
     return g, float(height.max())
 
 
@@ -51,12 +92,12 @@ def floor_axes(normal) -> np.ndarray:
 
 
 def slab_samples(points, floor: Plane, base: float, band: float, cell: float, per_cell: int = 2) -> np.ndarray:
-    """(P, 3) world: samples filling the slab ``base``..``base + band`` above the floor, under the (N, 3)
-    world ``points`` in or near the slab.
+    """(C, K, 3) world: C columns of K samples filling the slab ``base``..``base + band`` above the
+    floor, under the (N, 3) world ``points`` in or near the slab.
 
     The floor is split into square cells of side ``cell``; the cells that hold a nearby point, and
-    their 8 neighbours, get ``per_cell`` x ``per_cell`` columns of points, spaced ``cell / per_cell``
-    along the floor and about as much up the slab.
+    their 8 neighbours, get ``per_cell`` x ``per_cell`` columns, spaced ``cell / per_cell`` along the
+    floor and about as much up the slab (the same K heights in every column).
     """
     v = np.asarray(points, float).reshape(-1, 3)
     near = v[floor.signed_distance(v) <= base + band + cell]
@@ -70,18 +111,18 @@ def slab_samples(points, floor: Plane, base: float, band: float, cell: float, pe
     k = max(2, int(np.ceil(band / step)))
     heights = floor.offset + base + (np.arange(k) + 0.5) * band / k
     cols = uv[:, 0, None] * axes[0] + uv[:, 1, None] * axes[1]
-    return (cols[:, None, :] + heights[None, :, None] * floor.normal).reshape(-1, 3)
+    return cols[:, None, :] + heights[None, :, None] * floor.normal
 
 
 def contact_point(points, floor: Plane, inside, cell: float, band: float = CONTACT_TOL) -> np.ndarray:
-    """g (3,) world on the floor: the mean of the hull's volume in the contact slab (module docstring).
+    """g (3,) world on the floor: the centroid of the hull's footprint in the contact band (module docstring).
 
     Args:
         points: (N, 3) world, dense samples of the hull (its voxel centres), at least near its bottom.
         inside: callable (N, 3) world -> (N,) bool, e.g. :class:`recon.pointtest.HullTest`.
-        cell: the sampling cell in metres (the voxel size: samples are half a cell apart, and the
+        cell: the sampling cell in metres (the voxel size: columns are half a cell apart, and the
             lowest of ``points`` is taken to be within a cell of the hull's lowest point).
-        band: the contact slab's thickness (the truth's ``CONTACT_TOL``).
+        band: the contact band's thickness (``CONTACT_TOL``, or more where the hull is coarser).
 
     Falls back to :func:`subject_root` of ``points`` when the slab holds no hull point.
     """
@@ -89,13 +130,14 @@ def contact_point(points, floor: Plane, inside, cell: float, band: float = CONTA
     if len(p) == 0:
         raise InputError("subject: the hull is empty")
     lo = max(0.0, float(floor.signed_distance(p).min()) - cell)
-    pts = slab_samples(p, floor, lo, band + 2 * cell, cell)
-    pts = pts[inside(pts)]
-    if len(pts) == 0:
+    cols = slab_samples(p, floor, lo, band + 2 * cell, cell)        # (C, K, 3)
+    hit = inside(cols.reshape(-1, 3)).reshape(cols.shape[:2])
+    if not hit.any():
         return subject_root(p, floor, band)[0]
-    height = floor.signed_distance(pts)
-    pts = pts[height <= height.min() + band]  # the slab above the hull's own lowest point
-    return floor.project_points(pts.mean(axis=0, keepdims=True))[0]
+    height = floor.signed_distance(cols[0])                          # (K,), the same in every column
+    in_band = hit & (height <= height[hit.any(axis=0)].min() + band)[None]
+    foot = cols[in_band.any(axis=1), 0]                              # one point per footprint column
+    return floor.project_points(foot.mean(axis=0, keepdims=True))[0]
 
 
 def ring_up(cameras: list[Camera], hint=(0.0, 0.0, 1.0)) -> tuple[np.ndarray, str]:

@@ -123,6 +123,8 @@ def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
     tr = blob["train"]
     if "optimizer" in tr:
         opt.load_state_dict(tr["optimizer"])
+        for group in opt.param_groups:  # the learning rate asked for now wins over the saved one
+            group["lr"] = s.lr
     state = TrainState(**tr["state"])
     info(f"resuming from {path}: epoch {state.epoch}, step {state.step}, best val {state.best_val:.4f}")
     return state

@@ -39,6 +39,8 @@ class ReconConfig:
     sample: Literal["center", "corners"] = arg("voxel test: centre point, or conservative box (open3d's rule)",
                                                default="center")
     smooth: int = arg("Taubin smoothing iterations", default=10)
+    subvoxel: bool = arg("place the surface inside the boundary voxels by the silhouettes' distances "
+                         "(off: halfway between voxel centres)", default=True)
     decimate: bool = arg("decimate meshes to the triangle budget the outputs need", default=True)
     force: bool = arg("overwrite an existing output folder", default=False)
 
@@ -135,7 +137,7 @@ def run_recon(cfg: ReconConfig) -> None:
     if missing:
         raise InputError(f"{cfg.seq_dir}: no frame(s) {missing[:5]} (it has {seq.frames[0]}-{seq.frames[-1]})")
     cams = [seq.rig[n] for n in seq.names]
-    options = HullOptions(cfg.resolution or 128, 0.0, cfg.outside, cfg.sample, cfg.smooth, 0)
+    options = HullOptions(cfg.resolution or 128, 0.0, cfg.outside, cfg.sample, cfg.smooth, 0, cfg.subvoxel)
     floor, estimated, floor_how = _floor(seq, frames, options, cams)
     options, res = _resolution(seq, frames, cfg, options, cams, floor)
     records, skipped, outside = [], [], {n: 0.0 for n in seq.names}

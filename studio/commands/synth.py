@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
+from typing import Literal, Optional
 
 from calib.errors import InputError
 from studio.cliargs import Command, arg
@@ -29,6 +29,9 @@ class SynthSequenceConfig:
     radius: list[float] = arg("ring radius range MIN MAX in metres", default_factory=lambda: [3.0, 5.0])
     height: list[float] = arg("camera height range MIN MAX in metres", default_factory=lambda: [1.5, 3.0])
     distortion: bool = arg("give the cameras mild random lens distortion", default=False)
+    layout: Literal["staggered", "even"] = arg("ring layout: staggered spreads the silhouette directions "
+                                               "(no two cameras face each other), even spreads the azimuths",
+                                               default="staggered")
     check: bool = arg("afterwards, re-project the truth meshes and report the masks' IoU", default=False)
     force: bool = arg("replace an existing sequence at OUT", default=False)
 
@@ -56,7 +59,7 @@ def sequence_spec(cfg: SynthSequenceConfig):
     if cfg.samples < 1:
         raise InputError(f"--samples must be at least 1, got {cfg.samples}")
     ring = RingSpec(n=cfg.cameras, radius=_range(cfg.radius, "radius"), height=_range(cfg.height, "height"),
-                    image_size=parse_size(cfg.size), distortion=cfg.distortion)
+                    layout=cfg.layout, image_size=parse_size(cfg.size), distortion=cfg.distortion)
     return SequenceSpec(frames=cfg.frames, ring=ring, seed=cfg.seed, rgb_cameras=rgb, samples=cfg.samples)
 
 

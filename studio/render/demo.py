@@ -74,7 +74,7 @@ def contact_shadows(out: Path, width: int = 320, samples: int = 32, character: s
 
     ch = make_character(character)
     v, f = ch.vertices(frame_index), ch.faces
-    g, h = subject_truth(v, Plane.floor())
+    g, h = subject_truth(v, f, Plane.floor())
     cam = Camera.look_at(g + [1.3, -1.6, 0.9], g + [0.0, 0.15, 0.05], image_size=(width, width * 3 // 4),
                          fov_deg=45)
     ss, frame, _, tex = _figure_scene(cam, KEY, samples, mesh=(v, f), g=g, h=h)
@@ -106,7 +106,7 @@ def character_contact(name: str, frames, n: int = 256) -> dict:
     per_frame = []
     for f in frames:
         v, fc = character.vertices(f), character.faces
-        g, h = subject_truth(v, Plane.floor())
+        g, h = subject_truth(v, fc, Plane.floor())
         frame = CanonicalFrame(g, h, n=n)
         tex = standins.canonical_shadow(v, fc, frame, KEY.L)
         ring = contact.floor_ring(v, fc, reach=0.02)

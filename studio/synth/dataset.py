@@ -36,6 +36,7 @@ import numpy as np
 from calib.camera import Camera
 from calib.errors import InputError
 from calib.fileio import atomic_path, write_json_atomic
+from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from recon.raster import rasterize_silhouette
 
@@ -158,6 +159,7 @@ def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig) -> dict 
     """One training entry for ``verts`` (V, 3) world, ``faces`` (F, 3), or None if something is cut off."""
     from studio.canonical.canonicalize import canonical_mask, estimate_subject
     from studio.canonical.illumination import illumination_channels, light_geometry
+    from studio.synth.sequence import subject_truth
 
     image = rasterize_silhouette(verts, faces, camera)
     if image.sum() < 50 or _touches_border(image):
@@ -173,12 +175,11 @@ def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig) -> dict 
         return None
     geom = light_geometry(light, camera.center, frame.center)
     illum = illumination_channels(geom, cfg.n, "light")[0] >= 0.5
-    z = verts[:, 2]
+    g_true, h_true = subject_truth(verts, faces, Plane.floor())
     return {"canon": canon, "shadow": shadow, "illum": illum, "image": image,
             "light": np.asarray(light, float), "K": camera.K, "R": camera.R, "t": camera.t,
             "dist": camera.dist, "g": est.g, "h": est.h,
-            "g_true": np.array([*np.median(verts[z < z.min() + 0.05, :2], axis=0), 0.0]),
-            "h_true": float(z.max() - z.min()), **geom.to_dict()}
+            "g_true": g_true, "h_true": h_true, **geom.to_dict()}
 
 
 # ----- shards --------------------------------------------------------------------------

@@ -1,8 +1,16 @@
 """A ring of studio cameras around the subject, seeded and framed to fit it.
 
 Cameras stand on a ring around the subject at a random radius and height (uniform
-within the given ranges), with evenly spread azimuths plus a random jitter, and look
-at the subject's mid-height. Each camera's focal length is chosen so that the whole
+within the given ranges) and look at the subject's mid-height.
+
+Azimuths: a silhouette seen from azimuth a and from a + 180 degrees is nearly the same
+outline mirrored, so two cameras facing each other carve almost the same volume. An
+evenly spaced ring of an even number of cameras is made of such pairs: 8 cameras give
+only 4 distinct silhouette directions. The default ``staggered`` layout spreads the
+*directions* (azimuth mod 180) evenly, 180/n apart, and puts every other one on the far
+side of the ring: for an odd n that is the evenly spaced ring itself; for 8 cameras it
+is 0, 45, 90, 135 degrees on one side and 202.5 ... 337.5 on the other. ``even`` is the
+plain evenly spaced ring. Either gets a random azimuth jitter. Each camera's focal length is chosen so that the whole
 subject, over every frame, fills ``fill`` of the image in its tighter direction.
 Conventions: :mod:`calib.camera`.
 """
@@ -29,7 +37,9 @@ class RingSpec:
         height: (min, max) camera height above the floor, metres.
         image_size: (width, height) in pixels.
         fill: fraction of the image the subject's extent fills in its tighter direction.
-        jitter: azimuth jitter as a fraction of the spacing 360 / n (uniform, +- half).
+        layout: "staggered" (silhouette directions evenly spread, see the module docstring) or
+            "even" (azimuths evenly spread).
+        jitter: azimuth jitter as a fraction of the direction spacing 180 / n (uniform, +- half).
         distortion: give each camera a mild random OpenCV distortion (k1, k2, p1, p2).
     """
 
@@ -38,6 +48,7 @@ class RingSpec:
     height: tuple[float, float] = (1.5, 3.0)
     image_size: tuple[int, int] = (640, 480)
     fill: float = 0.8
+    layout: str = "staggered"
     jitter: float = 0.3
     distortion: bool = False
 
@@ -47,6 +58,8 @@ class RingSpec:
         for name, (lo, hi) in (("radius", self.radius), ("height", self.height)):
             if not (0 < lo <= hi):
                 raise InputError(f"camera ring: {name} range must be 0 < min <= max, got {lo}..{hi}")
+        if self.layout not in ("staggered", "even"):
+            raise InputError(f"camera ring: layout must be 'staggered' or 'even', got {self.layout!r}")
         w, h = self.image_size
         if w < 8 or h < 8:
             raise InputError(f"camera ring: image size {w}x{h} is too small (at least 8x8)")
@@ -82,16 +95,24 @@ def framing_focal(center, target, points, image_size, fill: float) -> float:
     return fill * min(0.5 * w / max(xy[0], 1e-9), 0.5 * h / max(xy[1], 1e-9))
 
 
+def ring_azimuths(n: int, layout: str = "staggered") -> np.ndarray:
+    """(n,) float radians before jitter and rotation: camera i's azimuth (module docstring)."""
+    i = np.arange(n)
+    if layout == "even":
+        return i * 2 * np.pi / n
+    return i * np.pi / n + np.pi * (i % 2)
+
+
 def ring_cameras(spec: RingSpec, subject_points, rng: np.random.Generator) -> list[Camera]:
     """The ring's cameras, framed on ``subject_points`` (P, 3) world (the subject over all frames)."""
     points = np.asarray(subject_points, float).reshape(-1, 3)
     target = subject_target(points)
-    spacing = 2 * np.pi / spec.n
+    spacing = np.pi / spec.n
     start = rng.uniform(0, 2 * np.pi)
     w, h = spec.image_size
     cams = []
-    for i in range(spec.n):
-        az = start + i * spacing + spec.jitter * spacing * rng.uniform(-0.5, 0.5)
+    for i, base in enumerate(ring_azimuths(spec.n, spec.layout)):
+        az = start + base + spec.jitter * spacing * rng.uniform(-0.5, 0.5)
         r = rng.uniform(*spec.radius)
         z = rng.uniform(*spec.height)
         center = np.array([target[0] + r * np.cos(az), target[1] + r * np.sin(az), z])

@@ -8,9 +8,9 @@ the posed mesh as PLY and the subject's floor contact point g and height h.
 Truth definitions (world frame, floor plane from calib.json, up = its normal):
 
 - h: the posed mesh's extent along up above the floor, ``max(up . v) - floor offset``;
-- g: the floor contact point. The "lowest point" of a flat sole is ill-defined (any
-  sole vertex may be lowest by a millimetre), so g is the mean of the vertices within
-  ``CONTACT_TOL`` of the lowest one (the contact patch), projected onto the floor.
+- g: the floor contact point, the area centroid of the footprint of the body's part within
+  ``CONTACT_TOL`` (5 cm) of its lowest point, on the floor. :mod:`recon.subject` defines
+  it (and says why) and measures the hull's g the same way.
 
 The whole folder is written into a temporary sibling and renamed into place at the
 end, so an interrupted run never leaves a half sequence at OUT.
@@ -31,9 +31,9 @@ from calib.errors import InputError
 from calib.fileio import check_writable, write_image_atomic, write_json_atomic
 from calib.io import Rig, save_calib
 from calib.plane import Plane
+from recon.subject import CONTACT_TOL, mesh_root
 from studio.synth.ring import RingSpec, ring_rig
 
-CONTACT_TOL = 0.01  # metres above the lowest vertex that still count as floor contact
 FRAMING_FRAMES = 64  # frames sampled to frame the cameras on the subject
 
 
@@ -61,13 +61,9 @@ def frame_name(i: int, suffix: str = ".png") -> str:
     return f"{i:06d}{suffix}"
 
 
-def subject_truth(vertices, floor: Plane) -> tuple[np.ndarray, float]:
-    """(V, 3) world posed vertices -> (g (3,) world on the floor, h metres); see the module docstring."""
-    v = np.asarray(vertices, float).reshape(-1, 3)
-    height = floor.signed_distance(v)
-    contact = v[height <= height.min() + CONTACT_TOL]
-    g = floor.project_points(contact.mean(axis=0, keepdims=True))[0]
-    return g, float(height.max())
+def subject_truth(vertices, faces, floor: Plane) -> tuple[np.ndarray, float]:
+    """(V, 3) world posed vertices, (F, 3) faces -> (g (3,) world on the floor, h metres); see the module docstring."""
+    return mesh_root(vertices, faces, floor)
 
 
 def prepare_output(out: Path, force: bool) -> Path:
@@ -169,7 +165,7 @@ def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings:
             timings["rgb"] += time.perf_counter() - t
         t = time.perf_counter()
         write_ply_atomic(root / "truth" / "meshes" / frame_name(i, ".ply"), verts, character.faces)
-        g, h = subject_truth(verts, floor)
+        g, h = subject_truth(verts, character.faces, floor)
         subjects.append({"frame": i, "g": [round(float(x), 6) for x in g], "h": round(h, 6)})
         timings["truth"] += time.perf_counter() - t
     return subjects
@@ -178,7 +174,7 @@ def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings:
 def _write_metadata(root: Path, character, rig: Rig, spec: SequenceSpec, subjects, timings) -> None:
     write_json_atomic(root / "truth" / "subject.json", {
         "character": character.name, "motion": character.motion,
-        "g_definition": f"mean of the vertices within {CONTACT_TOL} m of the lowest, on the floor",
+        "g_definition": f"area centroid of the footprint of the body within {CONTACT_TOL} m of its lowest point, on the floor",
         "h_definition": "extent of the posed mesh along up above the floor",
         "frames": subjects})
     write_json_atomic(root / "sequence.json", {

@@ -6,7 +6,7 @@ import pytest
 from calib.plane import Plane
 from recon.resolution import choose_resolution
 from recon.shapes import capsule_person, ring_cameras
-from recon.subject import contact_point, estimate_floor, ring_up, subject_root
+from recon.subject import contact_point, estimate_floor, mesh_root, ring_up, subject_root
 
 
 def boxes_test(boxes):
@@ -32,11 +32,11 @@ def test_root_and_height_of_a_person():
     assert np.allclose(g, [0.3, -0.2, 0.0], atol=0.02)
 
 
-def test_contact_is_the_slab_above_the_lowest_point_weighted_by_volume():
-    # a big sole and a small one on the floor, and a foot lifted by 3 cm (not in contact)
+def test_contact_is_the_footprint_of_the_band_above_the_lowest_point():
+    # a big sole and a small one on the floor, and a foot lifted by 8 cm (above the 5 cm band)
     big = (np.array([0.0, 0.0, 0.0]), np.array([0.3, 0.1, 0.1]))
     small = (np.array([1.0, 0.0, 0.0]), np.array([1.1, 0.1, 0.1]))
-    lifted = (np.array([-1.0, 0.0, 0.03]), np.array([-0.7, 0.1, 0.1]))
+    lifted = (np.array([-1.0, 0.0, 0.08]), np.array([-0.7, 0.1, 0.2]))
     boxes = [big, small, lifted]
     g = contact_point(box_samples(boxes), Plane.floor(), boxes_test(boxes), cell=0.01)
     expect = (0.03 * 0.15 + 0.01 * 1.05) / 0.04  # area-weighted x of the two soles
@@ -45,6 +45,36 @@ def test_contact_is_the_slab_above_the_lowest_point_weighted_by_volume():
     up = [(lo + [0, 0, 0.05], hi + [0, 0, 0.05]) for lo, hi in [big, lifted]]
     g = contact_point(box_samples(up), Plane.floor(), boxes_test(up), cell=0.01)
     assert g[0] == pytest.approx(0.15, abs=0.005)
+
+
+def box_mesh(lo, hi):
+    import trimesh
+
+    b = trimesh.creation.box(bounds=np.array([lo, hi], float))
+    return np.asarray(b.vertices), np.asarray(b.faces)
+
+
+def merge(*meshes):
+    vs, fs, n = [], [], 0
+    for v, f in meshes:
+        vs.append(v)
+        fs.append(f + n)
+        n += len(v)
+    return np.concatenate(vs), np.concatenate(fs)
+
+
+def test_mesh_root_is_the_area_centroid_of_the_contact_footprint():
+    # two soles in the band (one flat on the floor, one 3 cm up, sloping out of it) and a foot 10 cm up
+    v, f = merge(box_mesh([0.0, 0.0, 0.0], [0.3, 0.1, 0.08]), box_mesh([1.0, 0.0, 0.03], [1.1, 0.2, 0.1]),
+                 box_mesh([-1.0, 0.0, 0.10], [-0.7, 0.1, 0.2]))
+    g, h = mesh_root(v, f, Plane.floor())
+    expect_x = (0.03 * 0.15 + 0.02 * 1.05) / 0.05
+    expect_y = (0.03 * 0.05 + 0.02 * 0.10) / 0.05
+    assert g == pytest.approx([expect_x, expect_y, 0.0], abs=0.004)
+    assert h == pytest.approx(0.2)
+    # on a raised floor the band starts at the mesh's own lowest point, 0.5 m up
+    g, _ = mesh_root(v + [0, 0, 0.5], f, Plane(np.array([0.0, 0.0, 1.0]), 0.5))
+    assert g == pytest.approx([expect_x, expect_y, 0.5], abs=0.004)
 
 
 def test_floor_estimate_from_a_tilted_ring():

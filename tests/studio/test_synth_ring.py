@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from calib.errors import InputError
-from studio.synth.ring import RingSpec, framing_focal, ring_cameras, ring_rig, subject_target
+from studio.synth.ring import RingSpec, framing_focal, ring_azimuths, ring_cameras, ring_rig, subject_target
 
 
 def _box_points(h=1.7, half=0.3):
@@ -26,13 +26,39 @@ def test_ring_places_cameras_in_ranges_and_looks_at_mid_height():
         assert not c.has_distortion
 
 
-def test_azimuths_are_spread_with_bounded_jitter():
-    spec = RingSpec(n=6, jitter=0.3)
-    cams = ring_cameras(spec, _box_points(), np.random.default_rng(0))
-    az = np.sort(np.arctan2([c.center[1] for c in cams], [c.center[0] for c in cams]))
-    gaps = np.diff(np.r_[az, az[0] + 2 * np.pi])
+def _azimuths(cams):
+    return np.arctan2([c.center[1] for c in cams], [c.center[0] for c in cams])
+
+
+def _sorted_gaps(angles, period):
+    a = np.sort(np.mod(angles, period))
+    return np.diff(np.r_[a, a[0] + period])
+
+
+def test_even_ring_spreads_azimuths_with_bounded_jitter():
+    cams = ring_cameras(RingSpec(n=6, jitter=0.3, layout="even"), _box_points(), np.random.default_rng(0))
     spacing = 2 * np.pi / 6
-    assert np.all(np.abs(gaps - spacing) <= 0.3 * spacing + 1e-9)
+    jitter = 0.3 * np.pi / 6  # the jitter is a fraction of the direction spacing 180 / n
+    assert np.all(np.abs(_sorted_gaps(_azimuths(cams), 2 * np.pi) - spacing) <= jitter + 1e-9)
+
+
+@pytest.mark.parametrize("n", [4, 8, 16])
+def test_staggered_ring_spreads_silhouette_directions(n):
+    cams = ring_cameras(RingSpec(n=n, jitter=0.3), _box_points(), np.random.default_rng(0))
+    az = _azimuths(cams)
+    step = np.pi / n
+    # directions (azimuth mod 180) evenly spread: no two cameras face each other
+    assert np.all(np.abs(_sorted_gaps(az, np.pi) - step) <= 0.3 * step + 1e-9)
+    # and the cameras still go all the way round: no azimuth gap over one ring step + one direction step
+    assert _sorted_gaps(az, 2 * np.pi).max() <= 2 * np.pi / n + step + 0.3 * step + 1e-9
+    even = ring_azimuths(n, "even")
+    opposite = np.abs(np.angle(np.exp(1j * (even[:, None] - even[None] - np.pi))))
+    assert (opposite < 1e-9).any()  # the even ring of an even n is made of facing pairs
+
+
+def test_staggered_equals_even_for_odd_n():
+    a, b = (np.sort(np.mod(ring_azimuths(5, k), 2 * np.pi)) for k in ("staggered", "even"))
+    np.testing.assert_allclose(a, b, atol=1e-12)
 
 
 def test_subject_fills_the_tighter_direction():

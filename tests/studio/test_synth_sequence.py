@@ -106,10 +106,11 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys, extra, message):
 
 
 def test_subject_truth_of_a_box():
-    x, y, z = np.meshgrid([1.0, 1.4], [-0.2, 0.2], [0.0, 1.8], indexing="ij")
-    box = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
-    g, h = subject_truth(box, Plane.floor())
-    np.testing.assert_allclose(g, [1.2, 0.0, 0.0])
+    import trimesh
+
+    box = trimesh.creation.box(bounds=[[1.0, -0.2, 0.0], [1.4, 0.2, 1.8]])
+    g, h = subject_truth(np.asarray(box.vertices), np.asarray(box.faces), Plane.floor())
+    np.testing.assert_allclose(g, [1.2, 0.0, 0.0], atol=0.002)
     assert h == pytest.approx(1.8)
 
 
