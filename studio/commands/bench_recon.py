@@ -10,6 +10,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -20,7 +21,8 @@ from studio.cliargs import Command, arg
 @dataclass
 class BenchReconConfig:
     out: Path = arg("output JSON (a .png chart is written beside it)", default=Path("docs/bench/recon.json"))
-    seq: Path | None = arg("an existing sequence (default: synthesise one with 16 cameras)", default=None)
+    seq: Path | None = arg("an existing sequence (default: synthesise one with an even ring of 16 cameras)",
+                           default=None)
     character: str = arg("character for the synthetic sequence", default="CesiumMan")
     frames: int = arg("frames to time (ours: median over them; open3d: the first, best of 2 up to 128^3)",
                       default=3)
@@ -39,8 +41,11 @@ class BenchAccuracyConfig:
     characters: list[str] = arg("character[:motion] specs (makehuman:<body>[:motion])", default_factory=lambda: [
         "CesiumMan", "RobotExpressive:Walking", "RobotExpressive:Dance", "makehuman:mh00:cmu_08_05_walk"])
     frames: int = arg("frames per sequence", default=30)
-    cameras: list[int] = arg("camera counts (evenly spaced subsets of a 16-camera ring)",
+    cameras: list[int] = arg("camera counts (a ring of each, on the same motion)",
                              default_factory=lambda: [4, 8, 16])
+    layout: Literal["staggered", "even"] = arg("camera ring layout (see `studio synth sequence --help`)",
+                                               default="staggered")
+    subvoxel: bool = arg("sub-voxel hull surface (see `studio recon --help`)", default=True)
     resolution: int = arg("R^3-equivalent resolution", default=128)
     lights: int = arg("random lights per frame", default=8)
     size: str = arg("image size WxH of the synthetic masks", default="640x480")
@@ -50,7 +55,8 @@ class BenchAccuracyConfig:
     force: bool = arg("overwrite the JSON and chart", default=True)
 
 
-def synth_sequence(folder: Path, character: str, frames: int, n_cameras: int, size: str) -> Path:
+def synth_sequence(folder: Path, character: str, frames: int, n_cameras: int, size: str,
+                   layout: str = "staggered") -> Path:
     """Write a masks-only synthetic sequence (``character`` may be 'name:motion') into ``folder``."""
     from studio.commands.synth import parse_size
     from studio.synth.characters import make_character
@@ -58,7 +64,8 @@ def synth_sequence(folder: Path, character: str, frames: int, n_cameras: int, si
     from studio.synth.sequence import SequenceSpec, write_sequence
 
     name, motion = split_character(character)
-    spec = SequenceSpec(frames=frames, ring=RingSpec(n=n_cameras, image_size=parse_size(size)), rgb_cameras=())
+    ring = RingSpec(n=n_cameras, image_size=parse_size(size), layout=layout)
+    spec = SequenceSpec(frames=frames, ring=ring, rgb_cameras=())
     write_sequence(folder, make_character(name, motion or None), spec)
     return folder
 
@@ -141,7 +148,8 @@ def run_bench_recon(cfg: BenchReconConfig) -> dict:
 
     check_writable(cfg.out, cfg.force)
     with tempfile.TemporaryDirectory() as tmp:
-        root = cfg.seq or synth_sequence(Path(tmp) / "seq", cfg.character, cfg.frames, max(cfg.cameras), cfg.size)
+        root = cfg.seq or synth_sequence(Path(tmp) / "seq", cfg.character, cfg.frames, max(cfg.cameras), cfg.size,
+                                         layout="even")  # evenly spaced subsets of an even ring are even rings
         seq = open_sequence(root)
         frames = seq.frames[: cfg.frames]
         _warm_up(seq, frames[0])
@@ -205,49 +213,54 @@ def _speed_chart(results, path):
     save_figure(fig, path, dpi=110)
 
 
-def _accuracy_case(seq, names, lights, cfg) -> dict:
-    """Score the hulls of ``names``' masks over the sequence against its truth -> one summary row."""
+def _accuracy_case(seq, lights, cfg) -> dict:
+    """Score the hulls of all of ``seq``'s cameras over the sequence against its truth -> one summary row."""
     from recon.accuracy import score_frame, summarize
     from recon.frame import HullOptions
     from studio.console import progress
 
-    cams, floor = [seq.rig[n] for n in names], seq.rig.floor_or_default()
-    options = HullOptions(resolution=cfg.resolution)
+    cams, floor = [seq.rig[n] for n in seq.names], seq.rig.floor_or_default()
+    options = HullOptions(resolution=cfg.resolution, subvoxel=cfg.subvoxel)
     scores = []
-    for f in progress(seq.valid_frames, total=len(seq.valid_frames), description=f"{len(names)} cams"):
+    for f in progress(seq.valid_frames, total=len(seq.valid_frames), description=f"{len(cams)} cams"):
         tv, tf = seq.truth.mesh(f)
-        scores.append(score_frame(cams, [seq.mask(n, f) for n in names], floor, tv, tf, seq.truth.g(f),
+        scores.append(score_frame(cams, [seq.mask(n, f) for n in seq.names], floor, tv, tf, seq.truth.g(f),
                                   seq.truth.h(f), lights[f], options, cfg.texture_size))
     return summarize(scores)
 
 
-def _accuracy_sequence(spec: str, cfg, tmp: Path) -> Path:
-    """The sequence for ``spec``: reused from (or written to) --keep, else synthesised in ``tmp``."""
-    folder = (cfg.keep or tmp) / spec.replace(":", "_")
-    if cfg.keep and (folder / "calib.json").is_file():
-        return folder
-    return synth_sequence(folder, spec, cfg.frames, max(cfg.cameras), cfg.size)
+def _accuracy_sequence(spec: str, n_cameras: int, cfg, tmp: Path):
+    """The opened sequence of ``spec`` filmed by a ring of ``n_cameras``: reused from (or written to)
+    --keep, else synthesised in ``tmp``."""
+    from studio.sequence import open_sequence
+
+    folder = (cfg.keep or tmp) / f"{spec.replace(':', '_')}_{cfg.layout}{n_cameras}"
+    if not (cfg.keep and (folder / "calib.json").is_file()):
+        synth_sequence(folder, spec, cfg.frames, n_cameras, cfg.size, cfg.layout)
+    seq = open_sequence(folder)
+    if seq.truth is None:
+        raise InputError(f"{seq.root}: no truth/ folder; recon-accuracy needs a synthetic sequence")
+    return seq
 
 
 def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
     from calib.fileio import check_writable
     from recon.accuracy import appc_lights
     from studio.console import info
-    from studio.sequence import open_sequence
 
     check_writable(cfg.out, cfg.force)
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for ch in cfg.characters:
-            seq = open_sequence(_accuracy_sequence(ch, cfg, Path(tmp)))
-            if seq.truth is None:
-                raise InputError(f"{seq.root}: no truth/ folder; recon-accuracy needs a synthetic sequence")
-            rng = np.random.default_rng(cfg.seed)  # the same lights for every camera count
-            floor = seq.rig.floor_or_default()
-            lights = {f: appc_lights(seq.truth.g(f), cfg.lights, rng, floor) for f in seq.frames}
+            lights = None
             for n in cfg.cameras:
+                seq = _accuracy_sequence(ch, n, cfg, Path(tmp))
+                if lights is None:  # the same lights for every camera count (the motion is the same)
+                    rng = np.random.default_rng(cfg.seed)
+                    floor = seq.rig.floor_or_default()
+                    lights = {f: appc_lights(seq.truth.g(f), cfg.lights, rng, floor) for f in seq.frames}
                 row = {"character": ch, "cameras": n}
-                row.update(_accuracy_case(seq, subset(seq.names, n), lights, cfg))
+                row.update(_accuracy_case(seq, lights, cfg))
                 results.append(row)
                 info(f"{ch}, {n} cams: shadow IoU {row['shadow_iou_mean']:.4f} (worst frame "
                      f"{row['shadow_iou_frame_min']:.4f}; extra {row['shadow_extra_mean']:.3f}, missed "
@@ -256,7 +269,9 @@ def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
     doc = {"command": "studio bench recon-accuracy " + " ".join(
                [f"--frames {cfg.frames}", f"--resolution {cfg.resolution}", f"--lights {cfg.lights}",
                 f"--size {cfg.size}", f"--seed {cfg.seed}", "--characters " + " ".join(cfg.characters),
-                "--cameras " + " ".join(map(str, cfg.cameras))]),
+                "--cameras " + " ".join(map(str, cfg.cameras)), f"--layout {cfg.layout}",
+                "--subvoxel" if cfg.subvoxel else "--no-subvoxel"]),
+           "layout": cfg.layout, "subvoxel": cfg.subvoxel,
            "lights": "paper App. C: 2-5 m from the hip horizontally, 1.75-3.5 m above the floor, uniform azimuth",
            "resolution": cfg.resolution, "texture_size": cfg.texture_size, "results": results}
     return _publish(cfg.out, doc, _accuracy_chart)
