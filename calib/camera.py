@@ -191,6 +191,13 @@ class Camera:
         v = K[1, 1] * xy[:, 1] + K[1, 2]
         return np.stack([u, v], axis=1)
 
+    def _remove_K(self, px) -> np.ndarray:
+        """(N, 2) ideal pixels -> (N, 2) normalised coords: K^-1 in closed form (K is upper triangular)."""
+        K = self.K
+        y = (px[:, 1] - K[1, 2]) / K[1, 1]
+        x = (px[:, 0] - K[0, 2] - K[0, 1] * y) / K[0, 0]
+        return np.stack([x, y], axis=1)
+
     def project(self, points_world, distort: bool = True) -> np.ndarray:
         """(N, 3) world -> (N, 2) pixels. Points behind the camera get NaN."""
         uv, _ = self.project_with_depth(points_world, distort)
@@ -211,8 +218,7 @@ class Camera:
         """(N, 2) distorted pixels -> (N, 2) ideal normalised coords (x/z, y/z), via OpenCV."""
         px = np.asarray(pixels, float).reshape(-1, 2)
         if not self.has_distortion:
-            Kinv = np.linalg.inv(self.K)
-            return (np.c_[px, np.ones(len(px))] @ Kinv.T)[:, :2]
+            return self._remove_K(px)
         import cv2
 
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
@@ -226,8 +232,7 @@ class Camera:
     def distort_pixels(self, ideal_pixels) -> np.ndarray:
         """(N, 2) ideal pixels -> (N, 2) distorted pixels."""
         px = np.asarray(ideal_pixels, float).reshape(-1, 2)
-        xy = (np.c_[px, np.ones(len(px))] @ np.linalg.inv(self.K).T)[:, :2]
-        return self._apply_K(self.distort_normalized(xy))
+        return self._apply_K(self.distort_normalized(self._remove_K(px)))
 
     def rays(self, pixels) -> np.ndarray:
         """(N, 2) pixels -> (N, 3) unit ray directions, world. Every ray starts at ``center``."""

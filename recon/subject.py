@@ -65,7 +65,8 @@ def mesh_root(vertices, faces, floor: Plane, band: float = CONTACT_TOL,
         raise InputError("subject: the mesh has no triangles")
     height = floor.signed_distance(v)
     top = floor.project_points(v[:1])[0] + (height.min() + band) * floor.normal
-    low_v, low_f = slice_faces_plane(v, f, -floor.normal, top)[:2]
+    near = f[(height[f] <= height.min() + band).any(axis=1)]  # only these can reach into the band
+    low_v, low_f = slice_faces_plane(v, near, -floor.normal, top)[:2]
     if len(low_f) == 0:
         return subject_root(v, floor, band)
     axes = floor_axes(floor.normal)

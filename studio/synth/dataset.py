@@ -39,6 +39,7 @@ from calib.fileio import atomic_path, write_json_atomic
 from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from recon.raster import rasterize_silhouette
+from studio.synth.sequence import subject_truth
 
 DATASET_VERSION = 1
 SPLIT_CODES = {"train": 0, "test": 1}
@@ -155,11 +156,13 @@ def _touches_border(mask) -> bool:
     return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
 
 
-def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig) -> dict | None:
-    """One training entry for ``verts`` (V, 3) world, ``faces`` (F, 3), or None if something is cut off."""
+def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig, truth=None) -> dict | None:
+    """One training entry for ``verts`` (V, 3) world, ``faces`` (F, 3), or None if something is cut off.
+
+    ``truth``: the pose's (g, h) from :func:`studio.synth.sequence.subject_truth`, when already known.
+    """
     from studio.canonical.canonicalize import canonical_mask, estimate_subject
     from studio.canonical.illumination import illumination_channels, light_geometry
-    from studio.synth.sequence import subject_truth
 
     image = rasterize_silhouette(verts, faces, camera)
     if image.sum() < 50 or _touches_border(image):
@@ -175,7 +178,7 @@ def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig) -> dict 
         return None
     geom = light_geometry(light, camera.center, frame.center)
     illum = illumination_channels(geom, cfg.n, "light")[0] >= 0.5
-    g_true, h_true = subject_truth(verts, faces, Plane.floor())
+    g_true, h_true = truth or subject_truth(verts, faces, Plane.floor())
     return {"canon": canon, "shadow": shadow, "illum": illum, "image": image,
             "light": np.asarray(light, float), "K": camera.K, "R": camera.R, "t": camera.t,
             "dist": camera.dist, "g": est.g, "h": est.h,
@@ -197,13 +200,14 @@ def _character_entries(rng, char, cfg: DatasetConfig, thetas) -> list[dict]:
         frame = rng.uniform(0, max(char.n_frames - 1, 0))
         verts = np.asarray(char.pose(frame, rng), float)
         hip = _hip(verts)
+        truth = subject_truth(verts, faces, Plane.floor())
         for theta in thetas[p:p + per_pose]:
             for _attempt in range(4):
                 az_c = rng.uniform(0, 2 * np.pi)
                 camera = sample_camera(rng, verts, hip, cfg, az_c)
                 az_l = az_c + np.radians(theta) * rng.choice([-1.0, 1.0])
                 light = _ring_point(rng, hip, cfg.radius, cfg.height, az_l)
-                entry = make_entry(verts, faces, camera, light, cfg)
+                entry = make_entry(verts, faces, camera, light, cfg, truth)
                 if entry is not None:
                     entry["frame"] = frame
                     out.append(entry)
