@@ -25,6 +25,43 @@ from recon.undistort import ideal_view
 _REMAP_WIDTH = 4096  # cv2.remap wants maps under 32767 rows: points go in rows of this many
 
 
+def pixel_sdf(mask, reach: int = 16) -> np.ndarray:
+    """(H, W) bool -> (H, W) float32 signed distance to the outline in pixels (positive inside).
+
+    Zero on the outline, between the last inside and the first outside pixel centre. Only the
+    mask's bounding box widened by ``reach`` pixels is measured; beyond it the value is ``-reach``
+    (the callers clamp to much less).
+    """
+    import cv2
+
+    m = np.asarray(mask, bool)
+    sdf = np.full(m.shape, -float(reach), np.float32)
+    rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
+    if len(rows) == 0:
+        return sdf
+    r0, r1 = max(rows[0] - reach, 0), min(rows[-1] + reach + 1, m.shape[0])
+    c0, c1 = max(cols[0] - reach, 0), min(cols[-1] + reach + 1, m.shape[1])
+    box = m[r0:r1, c0:c1].astype(np.uint8)
+    d_in = cv2.distanceTransform(box, cv2.DIST_L2, cv2.DIST_MASK_5)
+    d_out = cv2.distanceTransform(1 - box, cv2.DIST_L2, cv2.DIST_MASK_5)
+    sdf[r0:r1, c0:c1] = np.maximum(np.where(box > 0, d_in - 0.5, 0.5 - d_out), -reach)
+    return sdf
+
+
+def _boundary(occ) -> np.ndarray:
+    """(nx, ny, nz) bool -> the voxels with an axis neighbour of the other state (what marching
+    cubes interpolates between)."""
+    edge = np.zeros_like(occ)
+    for axis in range(3):
+        a = [slice(None)] * 3
+        b = [slice(None)] * 3
+        a[axis], b[axis] = slice(1, None), slice(None, -1)
+        diff = occ[tuple(a)] != occ[tuple(b)]
+        edge[tuple(a)] |= diff
+        edge[tuple(b)] |= diff
+    return edge
+
+
 class SilhouetteDistance:
     """Callable: (N, 3) world points -> (N,) float metres, positive inside the hull.
 
@@ -36,17 +73,11 @@ class SilhouetteDistance:
     """
 
     def __init__(self, cameras: list[Camera], masks, keep_outside: bool = True):
-        import cv2
-
         self.keep = keep_outside
         self.views = []
         for cam, mask in zip(cameras, masks):
             ideal, m = ideal_view(cam, mask, keep_outside)
-            m = np.asarray(m, np.uint8)
-            d_in = cv2.distanceTransform(m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            d_out = cv2.distanceTransform(1 - m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-            sdf = np.where(m > 0, d_in - 0.5, 0.5 - d_out).astype(np.float32)  # 0 on the outline
-            self.views.append((ideal, sdf, 0.5 * (ideal.K[0, 0] + ideal.K[1, 1])))
+            self.views.append((ideal, pixel_sdf(m), 0.5 * (ideal.K[0, 0] + ideal.K[1, 1])))
 
     def _one(self, camera: Camera, sdf, focal: float, points) -> np.ndarray:
         import cv2
@@ -80,12 +111,10 @@ def surface_field(occupancy, grid: Grid, distance) -> np.ndarray:
     Voxels away from the boundary get +-voxel; those on it get the clamped distance at their
     centre, with the sign of their occupancy.
     """
-    from scipy import ndimage
-
     occ = np.asarray(occupancy, bool)
     v = grid.voxel_size
     field = np.where(occ, v, -v).astype(np.float32)
-    edge = ndimage.binary_dilation(occ) & ~ndimage.binary_erosion(occ, border_value=0)
+    edge = _boundary(occ) | (occ & ~np.pad(np.ones(np.maximum(np.array(occ.shape) - 2, 0), bool), 1))
     idx = np.argwhere(edge)
     if len(idx):
         d = distance(grid.centers(idx))
