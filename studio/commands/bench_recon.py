@@ -45,6 +45,8 @@ class BenchAccuracyConfig:
                              default_factory=lambda: [4, 8, 16])
     layout: Literal["staggered", "even"] = arg("camera ring layout (see `studio synth sequence --help`)",
                                                default="staggered")
+    ring_seeds: list[int] = arg("seeds of the random camera rings (radii, heights, jitter): one ring per "
+                                "seed and camera count", default_factory=lambda: [0])
     subvoxel: bool = arg("sub-voxel hull surface (see `studio recon --help`)", default=True)
     resolution: int = arg("R^3-equivalent resolution", default=128)
     lights: int = arg("random lights per frame", default=8)
@@ -56,7 +58,7 @@ class BenchAccuracyConfig:
 
 
 def synth_sequence(folder: Path, character: str, frames: int, n_cameras: int, size: str,
-                   layout: str = "staggered") -> Path:
+                   layout: str = "staggered", seed: int = 0) -> Path:
     """Write a masks-only synthetic sequence (``character`` may be 'name:motion') into ``folder``."""
     from studio.commands.synth import parse_size
     from studio.synth.characters import make_character
@@ -65,7 +67,7 @@ def synth_sequence(folder: Path, character: str, frames: int, n_cameras: int, si
 
     name, motion = split_character(character)
     ring = RingSpec(n=n_cameras, image_size=parse_size(size), layout=layout)
-    spec = SequenceSpec(frames=frames, ring=ring, rgb_cameras=())
+    spec = SequenceSpec(frames=frames, ring=ring, rgb_cameras=(), seed=seed)
     write_sequence(folder, make_character(name, motion or None), spec)
     return folder
 
@@ -229,77 +231,107 @@ def _accuracy_case(seq, lights, cfg) -> dict:
     return summarize(scores)
 
 
-def _accuracy_sequence(spec: str, n_cameras: int, cfg, tmp: Path):
-    """The opened sequence of ``spec`` filmed by a ring of ``n_cameras``: reused from (or written to)
-    --keep, else synthesised in ``tmp``."""
+def _accuracy_sequence(spec: str, n_cameras: int, ring_seed: int, cfg, tmp: Path):
+    """The opened sequence of ``spec`` filmed by ring ``ring_seed`` of ``n_cameras``: reused from (or
+    written to) --keep, else synthesised in ``tmp``."""
     from studio.sequence import open_sequence
 
-    folder = (cfg.keep or tmp) / f"{spec.replace(':', '_')}_{cfg.layout}{n_cameras}"
+    name = f"{spec.replace(':', '_')}_{cfg.layout}{n_cameras}" + (f"_ring{ring_seed}" if ring_seed else "")
+    folder = (cfg.keep or tmp) / name
     if not (cfg.keep and (folder / "calib.json").is_file()):
-        synth_sequence(folder, spec, cfg.frames, n_cameras, cfg.size, cfg.layout)
+        synth_sequence(folder, spec, cfg.frames, n_cameras, cfg.size, cfg.layout, ring_seed)
     seq = open_sequence(folder)
     if seq.truth is None:
         raise InputError(f"{seq.root}: no truth/ folder; recon-accuracy needs a synthetic sequence")
     return seq
 
 
-def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
-    from calib.fileio import check_writable
+def _character_rows(ch: str, cfg, tmp: Path) -> list[dict]:
+    """One row per camera count and ring seed for character spec ``ch``, all under the same lights."""
     from recon.accuracy import appc_lights
     from studio.console import info
 
+    rows, lights = [], None
+    for n in cfg.cameras:
+        for ring_seed in cfg.ring_seeds:
+            seq = _accuracy_sequence(ch, n, ring_seed, cfg, tmp)
+            if lights is None:  # the same motion, so the same truth g: the same lights for every ring
+                rng = np.random.default_rng(cfg.seed)
+                floor = seq.rig.floor_or_default()
+                lights = {f: appc_lights(seq.truth.g(f), cfg.lights, rng, floor) for f in seq.frames}
+            row = {"character": ch, "cameras": n, "ring_seed": ring_seed, **_accuracy_case(seq, lights, cfg)}
+            rows.append(row)
+            info(f"{ch}, {n} cams, ring {ring_seed}: shadow IoU {row['shadow_iou_mean']:.4f} (worst frame "
+                 f"{row['shadow_iou_frame_min']:.4f}; extra {row['shadow_extra_mean']:.3f}, missed "
+                 f"{row['shadow_missed_mean']:.3f}), g {row['g_err_cm_mean']:.1f} cm (median "
+                 f"{row['g_err_cm_median']:.1f}, max {row['g_err_cm_max']:.1f}), h {row['h_err_pct_mean']:.2f}%")
+    return rows
+
+
+SUMMARY_KEYS = ("shadow_iou_mean", "shadow_extra_mean", "shadow_missed_mean", "g_err_cm_mean", "h_err_pct_mean")
+
+
+def summarize_rings(results: list[dict]) -> list[dict]:
+    """Rows -> per (character, cameras): mean, std, min and max over the ring seeds of SUMMARY_KEYS."""
+    out = []
+    for key in dict.fromkeys((r["character"], r["cameras"]) for r in results):
+        rs = [r for r in results if (r["character"], r["cameras"]) == key]
+        row = {"character": key[0], "cameras": key[1], "rings": len(rs)}
+        for k in SUMMARY_KEYS:
+            v = np.array([r[k] for r in rs])
+            row[k] = {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()), "max": float(v.max())}
+        out.append(row)
+    return out
+
+
+def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
+    from calib.fileio import check_writable
+
     check_writable(cfg.out, cfg.force)
-    results = []
     with tempfile.TemporaryDirectory() as tmp:
-        for ch in cfg.characters:
-            lights = None
-            for n in cfg.cameras:
-                seq = _accuracy_sequence(ch, n, cfg, Path(tmp))
-                if lights is None:  # the same lights for every camera count (the motion is the same)
-                    rng = np.random.default_rng(cfg.seed)
-                    floor = seq.rig.floor_or_default()
-                    lights = {f: appc_lights(seq.truth.g(f), cfg.lights, rng, floor) for f in seq.frames}
-                row = {"character": ch, "cameras": n}
-                row.update(_accuracy_case(seq, lights, cfg))
-                results.append(row)
-                info(f"{ch}, {n} cams: shadow IoU {row['shadow_iou_mean']:.4f} (worst frame "
-                     f"{row['shadow_iou_frame_min']:.4f}; extra {row['shadow_extra_mean']:.3f}, missed "
-                     f"{row['shadow_missed_mean']:.3f}), g {row['g_err_cm_mean']:.1f} cm (median "
-                     f"{row['g_err_cm_median']:.1f}, max {row['g_err_cm_max']:.1f}), h {row['h_err_pct_mean']:.2f}%")
+        results = [row for ch in cfg.characters for row in _character_rows(ch, cfg, Path(tmp))]
     doc = {"command": "studio bench recon-accuracy " + " ".join(
                [f"--frames {cfg.frames}", f"--resolution {cfg.resolution}", f"--lights {cfg.lights}",
                 f"--size {cfg.size}", f"--seed {cfg.seed}", "--characters " + " ".join(cfg.characters),
                 "--cameras " + " ".join(map(str, cfg.cameras)), f"--layout {cfg.layout}",
+                "--ring-seeds " + " ".join(map(str, cfg.ring_seeds)),
                 "--subvoxel" if cfg.subvoxel else "--no-subvoxel"]),
            "layout": cfg.layout, "subvoxel": cfg.subvoxel,
            "lights": "paper App. C: 2-5 m from the hip horizontally, 1.75-3.5 m above the floor, uniform azimuth",
-           "resolution": cfg.resolution, "texture_size": cfg.texture_size, "results": results}
+           "resolution": cfg.resolution, "texture_size": cfg.texture_size, "results": results,
+           "summary_over_rings": summarize_rings(results)}
     return _publish(cfg.out, doc, _accuracy_chart)
 
 
 def _accuracy_chart(results, path):
+    """IoU, g and h error against the camera count (mean over the rings, bars: min to max), and IoU by
+    light elevation at 8 cameras."""
     from reports.charts import pyplot, save_figure
 
     plt = pyplot()
+    summary = summarize_rings(results)
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.8))
     keys = [("shadow_iou_mean", "hull vs true canonical shadow IoU", 0.95),
-            ("g_err_cm_mean", "g error, mean (solid) and median (dashed), cm", 3.0),
+            ("g_err_cm_mean", "g error, mean (cm)", 3.0),
             ("h_err_pct_mean", "h error, mean (%)", 3.0)]
     for ax, (key, title, target) in zip(axes, keys):
-        for ch in dict.fromkeys(r["character"] for r in results):
-            rs = [r for r in results if r["character"] == ch]
-            line, = ax.plot([r["cameras"] for r in rs], [r[key] for r in rs], "o-", label=ch)
-            if key == "g_err_cm_mean":
-                ax.plot([r["cameras"] for r in rs], [r["g_err_cm_median"] for r in rs], "s--", color=line.get_color())
+        for ch in dict.fromkeys(r["character"] for r in summary):
+            rs = [r for r in summary if r["character"] == ch]
+            x = [r["cameras"] for r in rs]
+            mean = np.array([r[key]["mean"] for r in rs])
+            err = [mean - [r[key]["min"] for r in rs], np.array([r[key]["max"] for r in rs]) - mean]
+            ax.errorbar(x, mean, yerr=err, fmt="o-", capsize=3, label=ch)
         ax.axhline(target, color="grey", ls=":", lw=0.8)
         ax.set(xlabel="cameras", title=title)
         ax.set_xticks(sorted({r["cameras"] for r in results}))
     axes[0].legend(fontsize=7)
     ax = axes[3]
     for ch in dict.fromkeys(r["character"] for r in results):
-        for r in (r for r in results if r["character"] == ch and r["cameras"] == 8):
-            bins = r["iou_by_light_elevation_deg"]
-            ax.plot(list(bins), [b["iou_mean"] for b in bins.values()], "o-", label=ch)
+        rs = [r for r in results if r["character"] == ch and r["cameras"] == 8]
+        if rs:
+            bins = list(rs[0]["iou_by_light_elevation_deg"])
+            ious = [np.nanmean([r["iou_by_light_elevation_deg"][b]["iou_mean"] or np.nan for r in rs]) for b in bins]
+            ax.plot(bins, ious, "o-", label=ch)
     ax.axhline(0.95, color="grey", ls=":", lw=0.8)
     ax.set(xlabel="light elevation seen from O (deg)", title="IoU by light elevation, 8 cameras")
     fig.tight_layout()
