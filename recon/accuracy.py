@@ -69,6 +69,21 @@ def shadow_scores(mesh, truth_vertices, truth_faces, frame: CanonicalFrame, ligh
     return tuple(np.array(c, float) for c in zip(*out))
 
 
+OVERLAY_COLOURS = {"both": (255, 255, 255), "extra": (230, 40, 40), "missed": (40, 90, 255)}
+
+
+def shadow_overlay(mesh, truth_vertices, truth_faces, frame: CanonicalFrame, light) -> np.ndarray:
+    """(N, N, 3) uint8 RGB: the hull's and the true canonical shadow for one light (3,) world, in
+    ``OVERLAY_COLOURS``: white where both are, red where only the hull is (``extra``), blue where only
+    the truth is (``missed``)."""
+    a = canonical_shadow(mesh.vertices, mesh.faces, frame, light)
+    b = canonical_shadow(truth_vertices, truth_faces, frame, light)
+    img = np.zeros(a.shape + (3,), np.uint8)
+    for key, sel in (("both", a & b), ("extra", a & ~b), ("missed", b & ~a)):
+        img[sel] = OVERLAY_COLOURS[key]
+    return img
+
+
 def score_frame(cameras: list[Camera], masks, floor: Plane, truth_vertices, truth_faces, truth_g, truth_h: float,
                 lights, options: HullOptions = HullOptions(), texture_n: int = 128) -> FrameScore:
     """Reconstruct one frame from ``masks`` and score it against the truth (see the module docstring)."""

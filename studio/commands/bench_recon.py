@@ -246,12 +246,62 @@ def _accuracy_sequence(spec: str, n_cameras: int, ring_seed: int, cfg, tmp: Path
     return seq
 
 
-def _character_rows(ch: str, cfg, tmp: Path) -> list[dict]:
-    """One row per camera count and ring seed for character spec ``ch``, all under the same lights."""
+def _example_count(cameras: list[int]) -> int:
+    """The camera count the example figure shows: 8 if measured, else the middle one."""
+    return 8 if 8 in cameras else sorted(cameras)[len(cameras) // 2]
+
+
+def _example_tiles(seq, lights, cfg, count: int = 4) -> tuple[list, float]:
+    """Hull-vs-truth overlays (:func:`recon.accuracy.shadow_overlay`) of the first frame's first ``count``
+    lights at twice the scoring texture size, and their mean IoU."""
+    from calib.virtual import CanonicalFrame
+    from recon.accuracy import shadow_overlay, shadow_scores
+    from recon.frame import HullOptions, reconstruct_frame
+
+    f = seq.valid_frames[0]
+    cams, floor = [seq.rig[n] for n in seq.names], seq.rig.floor_or_default()
+    r = reconstruct_frame(cams, [seq.mask(n, f) for n in seq.names], floor,
+                          HullOptions(resolution=cfg.resolution, subvoxel=cfg.subvoxel))
+    frame = CanonicalFrame(r.g, r.h, n=2 * cfg.texture_size, up=floor.normal)
+    tv, tf = seq.truth.mesh(f)
+    ls = lights[f][:count]
+    return [shadow_overlay(r.mesh, tv, tf, frame, L) for L in ls], float(shadow_scores(r.mesh, tv, tf, frame, ls)[0].mean())
+
+
+def _examples_figure(examples: dict, path: Path, n_cameras: int) -> None:
+    """One row of overlays per character: where the hull's canonical shadow is right and wrong."""
+    from matplotlib.patches import Patch
+
+    from recon.accuracy import OVERLAY_COLOURS
+    from reports.charts import pyplot, save_figure
+
+    plt = pyplot()
+    rows, cols = len(examples), max(len(t) for t, _ in examples.values())
+    fig, axes = plt.subplots(rows, cols, figsize=(2.2 * cols, 2.3 * rows + 0.4), squeeze=False)
+    for i, (ch, (tiles, iou)) in enumerate(examples.items()):
+        for j, ax in enumerate(axes[i]):
+            ax.axis("off")
+            if j < len(tiles):
+                ax.imshow(tiles[j], interpolation="nearest")
+        axes[i][0].set_title(f"{ch}: IoU {iou:.3f}", fontsize=8, loc="left")
+    handles = [Patch(color=np.array(c) / 255, label=k) for k, c in OVERLAY_COLOURS.items()]
+    handles[0].set_edgecolor("black")
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.suptitle(f"hull vs true canonical shadow, {n_cameras} cameras, first frame, first lights", fontsize=9)
+    fig.tight_layout(rect=(0, 0.05, 1, 0.97))
+    save_figure(fig, path, dpi=110)
+
+
+def _character_rows(ch: str, cfg, tmp: Path, examples: dict | None = None) -> list[dict]:
+    """One row per camera count and ring seed for character spec ``ch``, all under the same lights.
+
+    ``examples``: filled with ``ch`` -> the first ring's overlays (:func:`_example_tiles`) at
+    :func:`_example_count` cameras."""
     from recon.accuracy import appc_lights
     from studio.console import info
 
     rows, lights = [], None
+    example_n = _example_count(cfg.cameras)
     for n in cfg.cameras:
         for ring_seed in cfg.ring_seeds:
             seq = _accuracy_sequence(ch, n, ring_seed, cfg, tmp)
@@ -261,6 +311,8 @@ def _character_rows(ch: str, cfg, tmp: Path) -> list[dict]:
                 lights = {f: appc_lights(seq.truth.g(f), cfg.lights, rng, floor) for f in seq.frames}
             row = {"character": ch, "cameras": n, "ring_seed": ring_seed, **_accuracy_case(seq, lights, cfg)}
             rows.append(row)
+            if examples is not None and n == example_n and ring_seed == cfg.ring_seeds[0]:
+                examples[ch] = _example_tiles(seq, lights, cfg)
             info(f"{ch}, {n} cams, ring {ring_seed}: shadow IoU {row['shadow_iou_mean']:.4f} (worst frame "
                  f"{row['shadow_iou_frame_min']:.4f}; extra {row['shadow_extra_mean']:.3f}, missed "
                  f"{row['shadow_missed_mean']:.3f}), g {row['g_err_cm_mean']:.1f} cm (median "
@@ -288,8 +340,11 @@ def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
     from calib.fileio import check_writable
 
     check_writable(cfg.out, cfg.force)
+    examples: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
-        results = [row for ch in cfg.characters for row in _character_rows(ch, cfg, Path(tmp))]
+        results = [row for ch in cfg.characters for row in _character_rows(ch, cfg, Path(tmp), examples)]
+    example_path = cfg.out.with_name(cfg.out.stem + "_examples.png")
+    _examples_figure(examples, example_path, _example_count(cfg.cameras))
     doc = {"command": "studio bench recon-accuracy " + " ".join(
                [f"--frames {cfg.frames}", f"--resolution {cfg.resolution}", f"--lights {cfg.lights}",
                 f"--size {cfg.size}", f"--seed {cfg.seed}", "--characters " + " ".join(cfg.characters),

@@ -32,3 +32,19 @@ def test_score_of_a_capsule_person():
     assert row["frames"] == 2 and row["lights"] == 6
     assert row["shadow_iou_mean"] == pytest.approx(s.iou.mean())
     assert sum(b["lights"] for b in row["iou_by_light_elevation_deg"].values()) == 6
+
+
+def test_overlay_colours_a_bigger_hull_red_only():
+    from calib.virtual import CanonicalFrame
+    from recon.accuracy import OVERLAY_COLOURS, shadow_overlay
+    from recon.mesh import Mesh
+    from recon.shapes import sphere
+
+    v, f = sphere(0.3, subdivisions=3)
+    frame = CanonicalFrame(np.array([0.0, 0.0, 0.0]), 0.8, n=64)  # O at 0.4 m up; spheres around it
+    v = v + [0, 0, 0.4]
+    big = Mesh((v - [0, 0, 0.4]) * 1.2 + [0, 0, 0.4], f)
+    img = shadow_overlay(big, v, f, frame, np.array([2.0, 0.0, 2.0]))
+    colours = {tuple(c) for c in img.reshape(-1, 3)}
+    assert OVERLAY_COLOURS["both"] in colours and OVERLAY_COLOURS["extra"] in colours
+    assert OVERLAY_COLOURS["missed"] not in colours

@@ -13,6 +13,7 @@ def test_recon_accuracy_scores_each_ring(tmp_path):
     assert main(args) == 0
     doc = json.loads(out.read_text())
     assert out.with_suffix(".png").stat().st_size > 0
+    assert (tmp_path / "acc_examples.png").stat().st_size > 0  # overlays at the middle count, 6
     assert [(r["cameras"], r["ring_seed"]) for r in doc["results"]] == [(4, 0), (4, 1), (6, 0), (6, 1)]
     assert doc["layout"] == "staggered" and doc["subvoxel"] is True
     for r in doc["results"]:
