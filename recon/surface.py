@@ -10,8 +10,7 @@ cone, and the minimum over the cameras is roughly its distance to the hull's sur
 keeps each sample's sign equal to its voxel's occupancy (so the topology is the
 carving's), clamps it to one voxel, and hands it to marching cubes
 (:func:`recon.mesh.marching_cubes`), which then places the surface where the silhouettes
-put it. On RobotExpressive Dance with 8 cameras this cut the hull's extra canonical
-shadow from 5.7% to 5.2% of the true one (docs/bench/README.md).
+put it. Measured gains: tests/recon/test_surface.py (a sphere) and docs/bench/recon.md.
 """
 
 from __future__ import annotations
