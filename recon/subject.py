@@ -56,8 +56,9 @@ def mesh_root(vertices, faces, floor: Plane, band: float = CONTACT_TOL,
     (the module docstring): the triangles are clipped at that height, seen from above and filled
     on a floor raster of ``cell`` metres.
     """
-    import cv2
     from trimesh.intersections import slice_faces_plane
+
+    from recon.raster import rasterize_triangles
 
     v = np.asarray(vertices, float).reshape(-1, 3)
     f = np.asarray(faces, np.int64).reshape(-1, 3)
@@ -73,9 +74,8 @@ def mesh_root(vertices, faces, floor: Plane, band: float = CONTACT_TOL,
     tri = (low_v @ axes.T)[low_f]                                  # (T, 3, 2) floor coordinates
     lo = tri.reshape(-1, 2).min(axis=0) - 2 * cell
     size = np.ceil((tri.reshape(-1, 2).max(axis=0) - lo) / cell).astype(int) + 3
-    raster = np.zeros((size[1], size[0]), np.uint8)
-    cv2.fillPoly(raster, list(np.round((tri - lo) / cell * 16).astype(np.int32)), 1, shift=4)
-    rows, cols = np.nonzero(raster)
+    # the exact rasteriser: a closed mesh's top and bottom overlap from above, and must not cancel
+    rows, cols = np.nonzero(rasterize_triangles((tri - lo) / cell, (int(size[0]), int(size[1]))))
     if len(rows) == 0:
         return subject_root(v, floor, band)
     uv = lo + np.array([cols.mean(), rows.mean()]) * cell

@@ -72,6 +72,11 @@ def test_mesh_root_is_the_area_centroid_of_the_contact_footprint():
     expect_y = (0.03 * 0.05 + 0.02 * 0.10) / 0.05
     assert g == pytest.approx([expect_x, expect_y, 0.0], abs=0.004)
     assert h == pytest.approx(0.2)
+    # a thin plate wholly in the band: seen from above its top and bottom overlap, and must add up, not
+    # cancel (a single cv2.fillPoly call would leave only its outline, and g would move to the box)
+    v2, f2 = merge(box_mesh([0.0, 0.0, 0.0], [0.3, 0.3, 0.03]), box_mesh([1.0, 0.0, 0.0], [1.1, 0.1, 0.08]))
+    g2, _ = mesh_root(v2, f2, Plane.floor())
+    assert g2 == pytest.approx([(0.09 * 0.15 + 0.01 * 1.05) / 0.10, (0.09 * 0.15 + 0.01 * 0.05) / 0.10, 0.0], abs=0.004)
     # on a raised floor the band starts at the mesh's own lowest point, 0.5 m up
     g, _ = mesh_root(v + [0, 0, 0.5], f, Plane(np.array([0.0, 0.0, 1.0]), 0.5))
     assert g == pytest.approx([expect_x, expect_y, 0.5], abs=0.004)
