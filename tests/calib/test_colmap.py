@@ -62,13 +62,19 @@ def test_colmap_models_match_pycolmap_and_cv2(tmp_path, binary):
         np.testing.assert_allclose(cam.project(pts), uv.reshape(-1, 2), atol=1e-6)
 
 
-def test_unsupported_model_is_one_line_error(tmp_path):
+def one_camera_model(folder, model: str, binary: bool = False):
+    """A COLMAP model in ``folder`` with one 64x48 camera of ``model`` (f = 500) and one image 'a.png'."""
     rec = pycolmap.Reconstruction()
-    rec.add_camera_with_trivial_rig(pycolmap.Camera.create_from_model_name(1, "OPENCV_FISHEYE", 500.0, 64, 48))
+    rec.add_camera_with_trivial_rig(pycolmap.Camera.create_from_model_name(1, model, 500.0, 64, 48))
     rec.add_image_with_trivial_frame(pycolmap.Image(name="a.png", camera_id=1, image_id=1),
                                      pycolmap.Rigid3d(np.c_[np.eye(3), [0, 0, 1.0]]))
-    (tmp_path / "m").mkdir()
-    rec.write_text(str(tmp_path / "m"))
+    folder.mkdir()
+    (rec.write_binary if binary else rec.write_text)(str(folder))
+    return folder
+
+
+def test_unsupported_model_is_one_line_error(tmp_path):
+    one_camera_model(tmp_path / "m", "OPENCV_FISHEYE")
     with pytest.raises(CalibError, match="OPENCV_FISHEYE is not supported") as e:
         load_colmap(tmp_path / "m")
     assert "'a.png'" in str(e.value) and "\n" not in str(e.value)
@@ -87,11 +93,6 @@ def test_not_a_model(tmp_path):
 
 def test_colmap_image_centre_is_our_image_centre(tmp_path):
     """COLMAP's default principal point is (W/2, H/2) (pixel centres at +0.5); ours is ((W-1)/2, (H-1)/2)."""
-    rec = pycolmap.Reconstruction()
-    rec.add_camera_with_trivial_rig(pycolmap.Camera.create_from_model_name(1, "PINHOLE", 500.0, 64, 48))
-    rec.add_image_with_trivial_frame(pycolmap.Image(name="a.png", camera_id=1, image_id=1),
-                                     pycolmap.Rigid3d(np.c_[np.eye(3), [0, 0, 1.0]]))
-    (tmp_path / "m").mkdir()
-    rec.write_binary(str(tmp_path / "m"))
+    one_camera_model(tmp_path / "m", "PINHOLE", binary=True)
     cam = load_colmap(tmp_path / "m")["a"]
     assert (cam.K[0, 2], cam.K[1, 2]) == (31.5, 23.5)
