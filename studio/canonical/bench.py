@@ -68,6 +68,7 @@ def default_models() -> dict[str, ModelConfig]:
         "ours-256": ModelConfig(n=256, n_down=4, latent_kernel=7, skips=True, base_channels=8),
         "paper-256": ModelConfig.paper(256),
         "paper-256-separable": ModelConfig.paper(256, separable=True),
+        "paper-512": ModelConfig.paper(512),  # the paper's own model (timed on a GPU: --sizes 512)
     }
 
 

@@ -1,7 +1,7 @@
 """``studio eval``: the Table 3 analog and the Fig. 6 theta chart on a dataset split.
 
-For every entry: the CNN's canonical shadow and baseline (a)'s (planar homography),
-both scored against the true mesh's canonical shadow on the same canonical frame
+For every entry: the CNN's canonical shadow, baseline (a)'s (planar homography) and
+baseline (b)'s (inflated silhouette), all scored against the true mesh's canonical shadow on the same canonical frame
 (RMSE, IoU and Dice at 0.5 / 0.95 / 0.99), and Dice in 18 theta bins of 10 degrees.
 """
 
@@ -16,7 +16,7 @@ from calib.virtual import CanonicalFrame
 from reports.metrics import PAPER_THRESHOLDS, binned_mean, mask_scores, summarize
 
 THETA_EDGES = np.arange(0, 181, 10)
-METHODS = ("cnn", "baseline_a")
+METHODS = ("cnn", "baseline_a", "baseline_b")
 
 
 def entry_camera(split, i: int) -> Camera:
@@ -60,6 +60,19 @@ def baseline_split(split, idx, pad: float) -> np.ndarray:
         mask = unpack_masks(split.arrays["image"][i], w)
         out.append(planar_shadow(mask, entry_camera(split, i), entry_frame(split, i, pad),
                                  split.arrays["light"][i]))
+    return np.stack(out)
+
+
+def inflated_split(split, idx, pad: float) -> np.ndarray:
+    """(K, N, N) float32 baseline (b) shadows (inflated silhouette) for entries ``idx``."""
+    from studio.canonical.baseline_inflate import inflated_shadow
+    from studio.console import progress
+
+    canon = split.masks("canon", idx)
+    out = []
+    for j, i in enumerate(progress(idx, total=len(idx), description="baseline (b)")):
+        out.append(inflated_shadow(canon[j], entry_camera(split, i).center, entry_frame(split, i, pad),
+                                   split.arrays["light"][i]))
     return np.stack(out)
 
 
@@ -133,7 +146,7 @@ def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8)
 
 def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, batch_size: int = 16,
              device: str = "cpu") -> tuple[dict, dict[str, np.ndarray], np.ndarray, object]:
-    """Score the CNN in ``checkpoint`` and baseline (a) on a split; returns (result, preds, idx, split)."""
+    """Score the CNN in ``checkpoint`` and baselines (a) and (b) on a split; returns (result, preds, idx, split)."""
     import json
 
     from studio.canonical.checkpoint import load_model
@@ -148,7 +161,8 @@ def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, ba
         raise InputError(f"{checkpoint}: model is N = {cfg.n} but {data_root} is N = {split.n}")
     idx = np.arange(len(split)) if not limit else np.arange(min(limit, len(split)))
     preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device),
-             "baseline_a": baseline_split(split, idx, pad)}
+             "baseline_a": baseline_split(split, idx, pad),
+             "baseline_b": inflated_split(split, idx, pad)}
     ref = split.masks("shadow", idx)
     result = score(preds, ref, split.arrays["theta"][idx])
     a = split.arrays

@@ -4,7 +4,7 @@ For every frame and every chosen camera, lights are placed as in training (App. 
 2-5 m from the subject, 1.75-3.5 m high) at camera-light angles spread over 0-180
 degrees. The CNN predicts from that one camera's mask; the reference is the true mesh
 (``truth/meshes``) rasterised on the prediction's own canonical frame (DESIGN.md,
-"Compare in one frame"). Baseline (a) is scored the same way.
+"Compare in one frame"). Baselines (a) and (b) are scored the same way.
 """
 
 from __future__ import annotations
@@ -29,9 +29,11 @@ def sequence_lights(rng, g, camera_center, thetas) -> np.ndarray:
 
 def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limit: int = 0, seed: int = 0,
                       device: str = "cpu") -> dict:
-    """Per-frame canonical IoU / Dice of the CNN and baseline (a) against the true mesh."""
+    """Per-frame canonical IoU / Dice of the CNN and baselines (a) and (b) against the true mesh."""
     from calib.errors import InputError
+    from studio.canonical.baseline_inflate import inflated_shadow
     from studio.canonical.baseline_planar import planar_shadow
+    from studio.canonical.canonicalize import canonical_mask
     from studio.canonical.predict import ShadowPredictor
     from studio.console import progress
     from studio.sequence import open_sequence
@@ -54,15 +56,18 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
                 continue
             lights = sequence_lights(rng, seq.truth.g(f), cam.center, thetas)
             pred = predictor.predict(mask, cam, lights, floor=seq.rig.floor, source=f"{name} frame {f}")
+            canon = canonical_mask(mask, cam, pred.frame)
             for k, L in enumerate(lights):
                 ref = rasterize_silhouette(verts, faces, pred.frame.camera(L))
-                base = planar_shadow(mask, cam, pred.frame, L)
-                rows.append({"frame": f, "camera": name, "theta": float(pred.theta[k]),
-                             "cnn_iou": iou(pred.shadows[k], ref), "cnn_dice": dice(pred.shadows[k], ref),
-                             "baseline_a_iou": iou(base, ref), "baseline_a_dice": dice(base, ref)})
+                shadows = {"cnn": pred.shadows[k], "baseline_a": planar_shadow(mask, cam, pred.frame, L),
+                           "baseline_b": inflated_shadow(canon, cam.center, pred.frame, L)}
+                row = {"frame": f, "camera": name, "theta": float(pred.theta[k])}
+                for method, shadow in shadows.items():
+                    row.update({f"{method}_iou": iou(shadow, ref), f"{method}_dice": dice(shadow, ref)})
+                rows.append(row)
     if not rows:
         raise InputError(f"{seq_dir}: no frame with both a mask and a true mesh to score")
-    keys = ("cnn_iou", "cnn_dice", "baseline_a_iou", "baseline_a_dice")
+    keys = tuple(k for k in rows[0] if k.endswith(("_iou", "_dice")))
     per_frame = {k: [np.mean([r[k] for r in rows if r["frame"] == f]) for f in frames] for k in keys}
     return {"sequence": str(seq_dir), "character": seq.truth.character, "motion": seq.truth.motion,
             "checkpoint": str(predictor.path), "cameras": names, "n_frames": len(frames),

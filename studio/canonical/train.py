@@ -31,6 +31,7 @@ class TrainSettings:
     val_fraction: float = 0.1
     max_train: int = 0          # use at most this many training entries (0 = all)
     max_steps: int = 0          # stop after this many optimiser steps in total (0 = no limit)
+    max_minutes: float = 0.0    # stop after the first epoch that ends past this wall time (0 = no limit)
     epoch_size: int = 0         # entries per epoch, a fresh random subset each time (0 = all)
     flip: bool = True
     reload: bool = True         # re-read the shards every epoch (a dataset still being generated grows)
@@ -130,8 +131,26 @@ def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
     return state
 
 
-def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = False) -> TrainState:
-    """Train on ``data_root``'s train split (10% held for validation); checkpoints at ``out``."""
+def _init_weights(path, model, cfg: ModelConfig) -> None:
+    """Start from the weights of checkpoint ``path`` (same architecture; fresh optimiser and history)."""
+    from studio.canonical.checkpoint import describe_difference
+    from studio.console import info
+
+    blob = read_checkpoint(path)
+    if blob["config"] != cfg:
+        raise InputError(f"{path}: cannot start from it, the checkpoint's architecture differs "
+                         f"({describe_difference(blob['config'], cfg)})")
+    model.load_state_dict(blob["state_dict"])
+    info(f"starting from the weights of {path}")
+
+
+def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = False,
+          init=None) -> TrainState:
+    """Train on ``data_root``'s train split (10% held for validation); checkpoints at ``out``.
+
+    ``resume`` continues from ``<out stem>.last.pt`` if it exists; otherwise ``init`` (a
+    checkpoint path) gives the starting weights.
+    """
     from studio.console import info
 
     torch = _torch_setup(s)
@@ -141,10 +160,13 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
     state = TrainState()
     if resume and last_path(out).exists():
         state = _resume(last_path(out), model, opt, cfg, s)
+    elif init is not None:
+        _init_weights(init, model, cfg)
     info(f"training on {len(tr_idx)} entries, validating on {len(va_idx)} "
          f"({sum(p.numel() for p in model.parameters()):,} parameters, device {s.device})")
     dcfg = json.loads((Path(data_root) / "dataset.json").read_text())["config"]
     meta = {"data": str(data_root), "settings": asdict(s), "pad": dcfg["pad"], "dataset": dcfg}
+    started = time.perf_counter()
     while state.epoch < s.epochs and state.bad_epochs < s.patience:
         if s.max_steps and state.step >= s.max_steps:
             break
@@ -164,6 +186,9 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
         h = state.history[-1]
         info(f"epoch {h['epoch']} ({h['n_train']} entries): train L1 {h['train_l1']:.4f}, val L1 {h['val_l1']:.4f} "
              f"(best {state.best_val:.4f} at epoch {state.best_epoch}), {h['seconds']:.0f} s")
+        if s.max_minutes and time.perf_counter() - started >= 60 * s.max_minutes:
+            info(f"stopping: the {s.max_minutes:g}-minute budget is spent (--resume continues)")
+            break
     if state.bad_epochs >= s.patience:
         info(f"early stop: no {s.min_rel_improvement:.0%} improvement for {s.patience} epochs")
     return state

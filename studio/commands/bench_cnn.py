@@ -36,7 +36,7 @@ def run(cfg: BenchCnnConfig) -> None:
     torch.set_num_threads(max(1, cfg.threads))
     models = {k: v for k, v in default_models().items() if v.n in cfg.sizes}
     if not models:
-        raise InputError(f"--sizes {cfg.sizes}: no benchmark models at these sizes (have 128, 256)")
+        raise InputError(f"--sizes {cfg.sizes}: no benchmark models at these sizes (have 128, 256, 512)")
     load_before = os.getloadavg()[0]
     result = run_bench(models, tuple(cfg.batches), cfg.device, cfg.repeats)
     result.update({"threads": cfg.threads, "machine": platform.processor() or platform.machine(),

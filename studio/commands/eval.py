@@ -1,4 +1,4 @@
-"""``studio eval CKPT DATA``: the Table 3 analog and the Fig. 6 theta chart for the CNN and baseline (a)."""
+"""``studio eval CKPT DATA``: the Table 3 analog and the Fig. 6 theta chart for the CNN and baselines (a) and (b)."""
 
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def run_sequence(cfg: EvalConfig) -> None:
     lines = [f"# Canonical shadows on {r['character']} ({r['motion']}), {r['n_frames']} frames, "
              f"cameras {', '.join(r['cameras'])}, {cfg.lights} lights per frame", "",
              "| method | IoU@0.5 (mean ± std over frames) | Dice@0.5 |", "|---|---|---|"]
-    for m in ("cnn", "baseline_a"):
+    for m in ("cnn", "baseline_a", "baseline_b"):
         lines.append(f"| {m} | {s[m + '_iou']['mean']:.3f} ± {s[m + '_iou']['std']:.3f} | "
                      f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
     write_json_atomic(js, r)
@@ -76,4 +76,4 @@ def run_sequence(cfg: EvalConfig) -> None:
     info("\n".join(lines))
 
 
-COMMANDS = [Command(("eval",), EvalConfig, run, help="score the CNN and baseline (a) on a dataset split")]
+COMMANDS = [Command(("eval",), EvalConfig, run, help="score the CNN and baselines (a) and (b) on a dataset split or sequence")]

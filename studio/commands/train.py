@@ -27,11 +27,14 @@ class TrainConfig:
     patience: int = arg("early stopping: epochs without a 1%% relative improvement", default=5)
     max_train: int = arg("use at most this many training entries (0 = all)", default=0)
     max_steps: int = arg("stop after this many optimiser steps (0 = no limit)", default=0)
+    max_minutes: float = arg("stop after the epoch that ends past this many minutes (0 = no limit)", default=0.0)
     epoch_size: int = arg("entries per epoch, a fresh random subset each (0 = a full pass)", default=0)
     device: str = arg("torch device: cpu, cuda, cuda:1", default="cpu")
     threads: int = arg("CPU threads for torch", default=2)
     seed: int = arg("random seed (validation split, order, init)", default=0)
     resume: bool = arg("continue from <stem>.last.pt if it exists", default=False)
+    init: Path | None = arg("start from this checkpoint's weights (same architecture; new optimiser)",
+                            default=None)
     force: bool = arg("start over even if the checkpoint exists", default=False)
 
 
@@ -53,9 +56,9 @@ def run(cfg: TrainConfig) -> None:
     except ValueError as e:
         raise InputError(f"train: {e}") from None
     settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,
-                             max_train=cfg.max_train, max_steps=cfg.max_steps, epoch_size=cfg.epoch_size,
+                             max_train=cfg.max_train, max_steps=cfg.max_steps, max_minutes=cfg.max_minutes, epoch_size=cfg.epoch_size,
                              seed=cfg.seed, device=cfg.device, threads=cfg.threads)
-    train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume)
+    train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume, init=cfg.init)
 
 
 COMMANDS = [Command(("train",), TrainConfig, run, help="train the canonical shadow CNN (L1, Adam, early stopping)")]

@@ -34,8 +34,9 @@ def test_eval_command_writes_json_table_and_charts(tmp_path):
     out = tmp_path / "eval"
     assert main(["eval", str(tmp_path / "m.pt"), str(tmp_path / "ds"), "--out", str(out), "--threads", "1"]) == 0
     result = json.loads((out / "eval.json").read_text())
-    assert result["n"] == 8 and set(result["methods"]) == {"cnn", "baseline_a"}
-    assert result["methods"]["baseline_a"]["summary"]["iou@0.5"]["mean"] > 0.05  # a real, if poor, baseline
+    assert result["n"] == 8 and set(result["methods"]) == {"cnn", "baseline_a", "baseline_b"}
+    for base in ("baseline_a", "baseline_b"):  # real, if poor, baselines
+        assert result["methods"][base]["summary"]["iou@0.5"]["mean"] > 0.05
     for name in ("eval.md", "theta_dice.png", "examples.png"):
         assert (out / name).stat().st_size > 100
     assert main(["eval", str(tmp_path / "m.pt"), str(tmp_path / "ds"), "--out", str(out)]) == 1  # no --force

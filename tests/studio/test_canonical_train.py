@@ -48,3 +48,27 @@ def test_validation_holds_out_whole_shards():
     assert set(shard[va]) == {0, 10} and not set(shard[tr]) & {0, 10}
     tr, va = split_validation(np.zeros(20, int), 0.1)
     assert len(va) == 2 and len(tr) == 18
+
+
+def test_time_budget_stops_after_the_first_epoch_past_it(data, tmp_path):
+    state = train(data, tmp_path / "m.pt", MODEL, TrainSettings(epochs=50, max_minutes=1e-9, threads=1))
+    assert state.epoch == 1 and last_path(tmp_path / "m.pt").exists()
+
+
+def test_init_starts_from_given_weights_and_refuses_another_architecture(data, tmp_path):
+    from calib.errors import InputError
+    from studio.canonical.checkpoint import save_checkpoint
+
+    torch.manual_seed(1)
+    start = build_model(MODEL)
+    save_checkpoint(tmp_path / "start.pt", start, MODEL)
+    split = load_split(data, "train")
+    everything = np.arange(len(split))
+    s = TrainSettings(max_steps=1, batch_size=8, lr=1e-12, threads=1, flip=False)
+    train(data, tmp_path / "m.pt", MODEL, s, init=tmp_path / "start.pt")
+    model, _, _ = load_model(last_path(tmp_path / "m.pt"))
+    loss = evaluate_loss(model, split, everything, "light", 16, "cpu")
+    assert abs(loss - evaluate_loss(start, split, everything, "light", 16, "cpu")) < 1e-4
+    other = ModelConfig(n=32, n_down=2, latent_kernel=5, base_channels=4, latent_channels=8)
+    with pytest.raises(InputError, match="latent_kernel"):
+        train(data, tmp_path / "o.pt", other, s, init=tmp_path / "start.pt")
