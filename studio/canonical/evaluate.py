@@ -31,7 +31,8 @@ def entry_frame(split, i: int, pad: float) -> CanonicalFrame:
     return CanonicalFrame(split.arrays["g"][i], float(split.arrays["h"][i]), n=split.n, pad=pad)
 
 
-def predict_split(model, split, idx, variant: str, batch_size: int = 16, device: str = "cpu") -> np.ndarray:
+def predict_split(model, split, idx, variant: str, batch_size: int = 16, device: str = "cpu",
+                  prior: bool = False) -> np.ndarray:
     """(K, N, N) float32 occupancy predicted by ``model`` for entries ``idx``."""
     import torch
 
@@ -43,7 +44,7 @@ def predict_split(model, split, idx, variant: str, batch_size: int = 16, device:
     batches = [idx[s:s + batch_size] for s in range(0, len(idx), batch_size)]
     with torch.no_grad():
         for b in progress(batches, total=len(batches), description="CNN"):
-            x, _ = batch_inputs(split, b, variant)
+            x, _ = batch_inputs(split, b, variant, prior=prior)
             out.append(to_occupancy(model(torch.from_numpy(x).to(device)).cpu().numpy()[:, 0]))
     return np.concatenate(out)
 
@@ -160,7 +161,11 @@ def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, ba
 
         raise InputError(f"{checkpoint}: model is N = {cfg.n} but {data_root} is N = {split.n}")
     idx = np.arange(len(split)) if not limit else np.arange(min(limit, len(split)))
-    preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device),
+    if cfg.prior:
+        from studio.canonical.prior import attach_priors
+
+        attach_priors(split, pad)
+    preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device, cfg.prior),
              "baseline_a": baseline_split(split, idx, pad),
              "baseline_b": inflated_split(split, idx, pad)}
     ref = split.masks("shadow", idx)

@@ -1,7 +1,8 @@
 """Network inputs and targets from dataset entries (and from live masks at run time).
 
 Channels (all N x N, values in [-1, 1]): the canonical mask, then the illumination
-maps of the chosen variant (:mod:`studio.canonical.illumination`). The target is the
+maps of the chosen variant (:mod:`studio.canonical.illumination`), then, for models
+with ``prior``, baseline (b)'s shadow (:mod:`studio.canonical.prior`). The target is the
 canonical shadow in [-1, 1]; a prediction ``p`` in [-1, 1] means occupancy ``(p + 1) / 2``.
 """
 
@@ -22,11 +23,12 @@ def to_occupancy(y) -> np.ndarray:
     return np.clip((np.asarray(y, np.float32) + 1.0) * 0.5, 0.0, 1.0)
 
 
-def batch_inputs(split, idx, variant: str = "light", flip=None) -> tuple[np.ndarray, np.ndarray]:
+def batch_inputs(split, idx, variant: str = "light", flip=None, prior: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Entries ``idx`` of a :class:`studio.synth.dataset.Split` -> ((B, C, N, N) inputs, (B, 1, N, N) targets).
 
     ``flip`` (B,) bool mirrors entries left-right (mask, shadow and light longitude
-    together, which is a valid scene mirror).
+    together, which is a valid scene mirror). ``prior`` appends the split's ``prior``
+    masks (:func:`studio.canonical.prior.attach_priors`).
     """
     canon = split.masks("canon", idx)
     illum = split.masks("illum", idx)
@@ -35,6 +37,8 @@ def batch_inputs(split, idx, variant: str = "light", flip=None) -> tuple[np.ndar
         n = split.n
         cam = np.stack([disc_map(n, 0.0, e, CAMERA_DISC_RAD) for e in split.arrays["camera_elevation"][idx]])
         chans.append(cam[:, None])
+    if prior:
+        chans.append(split.masks("prior", idx)[:, None])
     x = to_signed(np.concatenate(chans, axis=1))
     y = to_signed(split.masks("shadow", idx)[:, None])
     if flip is not None and np.any(flip):
@@ -43,7 +47,12 @@ def batch_inputs(split, idx, variant: str = "light", flip=None) -> tuple[np.ndar
     return np.ascontiguousarray(x), np.ascontiguousarray(y)
 
 
-def live_inputs(canonical_mask, geom, n: int, variant: str = "light") -> np.ndarray:
-    """(N, N) canonical mask in [0, 1] and a LightGeometry -> (C, N, N) network input."""
-    illum = illumination_channels(geom, n, variant)
-    return to_signed(np.concatenate([np.asarray(canonical_mask, np.float32)[None], illum]))
+def live_inputs(canonical_mask, geom, n: int, variant: str = "light", prior=None) -> np.ndarray:
+    """(N, N) canonical mask in [0, 1] and a LightGeometry -> (C, N, N) network input.
+
+    ``prior``: (N, N) baseline (b) shadow in [0, 1], appended for models with ``prior``.
+    """
+    chans = [np.asarray(canonical_mask, np.float32)[None], illumination_channels(geom, n, variant)]
+    if prior is not None:
+        chans.append(np.asarray(prior, np.float32)[None])
+    return to_signed(np.concatenate(chans))

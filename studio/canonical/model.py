@@ -12,6 +12,8 @@ transforms and 64 latent channels this is the paper's ~3.8 M parameters.
 The ``separable`` variant replaces each large kernel by a depthwise k x k conv and a
 pointwise 1 x 1 conv (about k^2 times fewer weights and FLOPs in the latent).
 ``skips`` adds U-Net style encoder-decoder concatenations (not in the paper).
+``prior`` adds one input channel, baseline (b)'s shadow (:mod:`studio.canonical.prior`;
+not in the paper either).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ class ModelConfig:
 
     Attributes:
         n: texture size N (input and output are N x N).
-        in_channels: 1 mask + the illumination maps (1 or 2).
+        in_channels: 1 mask + the illumination maps (1 or 2) + 1 if ``prior``.
         base_channels: channels of the stem; doubled per encoder block up to ``latent_channels``.
         latent_channels: channels of the shadow transformation blocks.
         n_down: encoder blocks (latent side = n / 2**n_down).
@@ -36,6 +38,7 @@ class ModelConfig:
         separable: depthwise-separable large kernels (the efficient variant).
         skips: U-Net skip connections.
         illumination: the illumination variant the inputs were built with.
+        prior: the last input channel is baseline (b)'s shadow on the canonical shadow plane.
         version: architecture code version.
     """
 
@@ -49,6 +52,7 @@ class ModelConfig:
     separable: bool = False
     skips: bool = False
     illumination: str = "light"
+    prior: bool = False
     version: int = ARCH_VERSION
 
     def __post_init__(self):

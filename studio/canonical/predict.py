@@ -70,8 +70,17 @@ class ShadowPredictor:
         canon = canonical_mask(mask, camera, frame)
         lights = np.asarray(lights, float).reshape(-1, 3)
         geoms = [light_geometry(L, camera.center, frame.center, frame.up) for L in lights]
-        x = np.stack([live_inputs(canon >= 0.5, g, self.n, self.cfg.illumination) for g in geoms])
+        priors = [self._prior(canon, camera, frame, L) for L in lights]
+        x = np.stack([live_inputs(canon >= 0.5, g, self.n, self.cfg.illumination, p) for g, p in zip(geoms, priors)])
         with torch.no_grad():
             y = self.model(torch.from_numpy(x).to(self.device)).cpu().numpy()[:, 0]
         return CanonicalPrediction(frame, canon, to_occupancy(y), lights,
                                    np.array([g.theta for g in geoms]))
+
+    def _prior(self, canon, camera: Camera, frame: CanonicalFrame, light):
+        """Baseline (b)'s shadow for models that read it (``cfg.prior``), else None."""
+        if not self.cfg.prior:
+            return None
+        from studio.canonical.baseline_inflate import inflated_shadow
+
+        return inflated_shadow(canon, camera.center, frame, light)

@@ -81,7 +81,7 @@ def _torch_setup(s: TrainSettings):
     return torch
 
 
-def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str) -> float:
+def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str, prior: bool = False) -> float:
     """Mean L1 loss of ``model`` over entries ``idx`` of ``split`` (no gradients)."""
     import torch
 
@@ -91,7 +91,7 @@ def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str)
     total, count = 0.0, 0
     with torch.no_grad():
         for s in range(0, len(idx), batch_size):
-            x, y = batch_inputs(split, idx[s:s + batch_size], variant)
+            x, y = batch_inputs(split, idx[s:s + batch_size], variant, prior=prior)
             pred = model(torch.from_numpy(x).to(device))
             total += float(torch.abs(pred - torch.from_numpy(y).to(device)).mean()) * len(x)
             count += len(x)
@@ -105,10 +105,18 @@ def _load_train(data_root, cfg: ModelConfig, s: TrainSettings):
     split = load_split(data_root, "train")
     if split.n != cfg.n:
         raise InputError(f"{data_root}: dataset is N = {split.n} but the model is N = {cfg.n}")
+    if cfg.prior:
+        from studio.canonical.prior import attach_priors
+
+        attach_priors(split, _dataset_config(data_root)["pad"])
     tr_idx, va_idx = split_validation(split.arrays["shard"], s.val_fraction)
     if s.max_train:
         tr_idx = tr_idx[: s.max_train]
     return split, tr_idx, va_idx
+
+
+def _dataset_config(data_root) -> dict:
+    return json.loads((Path(data_root) / "dataset.json").read_text())["config"]
 
 
 def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
@@ -131,17 +139,37 @@ def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
     return state
 
 
+INPUT_FIELDS = ("in_channels", "illumination", "prior")  # what a model may gain inputs in
+
+
 def _init_weights(path, model, cfg: ModelConfig) -> None:
-    """Start from the weights of checkpoint ``path`` (same architecture; fresh optimiser and history)."""
+    """Start from the weights of checkpoint ``path`` (fresh optimiser and history).
+
+    The architecture must be the same, except that ``cfg`` may append input channels
+    (a camera map, a prior): their stem weights start at zero, so the model starts out
+    computing exactly what the checkpoint did.
+    """
+    from dataclasses import replace
+
     from studio.canonical.checkpoint import describe_difference
     from studio.console import info
 
     blob = read_checkpoint(path)
-    if blob["config"] != cfg:
+    old = blob["config"]
+    same_body = replace(old, **{f: getattr(cfg, f) for f in INPUT_FIELDS}) == cfg
+    appended = old.in_channels == cfg.in_channels or not old.prior  # old channels stay a prefix
+    if not same_body or old.in_channels > cfg.in_channels or not appended:
         raise InputError(f"{path}: cannot start from it, the checkpoint's architecture differs "
-                         f"({describe_difference(blob['config'], cfg)})")
-    model.load_state_dict(blob["state_dict"])
-    info(f"starting from the weights of {path}")
+                         f"({describe_difference(old, cfg)})")
+    state = dict(blob["state_dict"])
+    key = "stem.0.weight"
+    if old.in_channels < cfg.in_channels:
+        w = model.state_dict()[key].clone().zero_()
+        w[:, : old.in_channels] = state[key]
+        state[key] = w
+    model.load_state_dict(state)
+    added = cfg.in_channels - old.in_channels
+    info(f"starting from the weights of {path}" + (f" (+{added} zero-weighted input channels)" if added else ""))
 
 
 def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = False,
@@ -164,7 +192,7 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
         _init_weights(init, model, cfg)
     info(f"training on {len(tr_idx)} entries, validating on {len(va_idx)} "
          f"({sum(p.numel() for p in model.parameters()):,} parameters, device {s.device})")
-    dcfg = json.loads((Path(data_root) / "dataset.json").read_text())["config"]
+    dcfg = _dataset_config(data_root)
     meta = {"data": str(data_root), "settings": asdict(s), "pad": dcfg["pad"], "dataset": dcfg}
     started = time.perf_counter()
     while state.epoch < s.epochs and state.bad_epochs < s.patience:
@@ -174,7 +202,7 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
         if s.reload and state.epoch:
             split, tr_idx, va_idx = _load_train(data_root, cfg, s)  # pick up shards written meanwhile
         train_loss = _run_epoch(model, opt, split, tr_idx, cfg, s, state)
-        val = evaluate_loss(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device)
+        val = evaluate_loss(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device, cfg.prior)
         _update_state(state, val, train_loss, time.perf_counter() - t0, s.min_rel_improvement)
         state.history[-1].update(n_train=int(len(tr_idx)), n_val=int(len(va_idx)))
         if state.best_epoch == state.epoch:
@@ -223,7 +251,7 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
     total = 0.0
     for b in progress(batches, total=len(batches), description=f"epoch {state.epoch}"):
         flip = rng.random(len(b)) < 0.5 if s.flip else None
-        x, y = batch_inputs(split, b, cfg.illumination, flip)
+        x, y = batch_inputs(split, b, cfg.illumination, flip, cfg.prior)
         pred = model(torch.from_numpy(x).to(s.device))
         loss = torch.abs(pred - torch.from_numpy(y).to(s.device)).mean()
         opt.zero_grad(set_to_none=True)

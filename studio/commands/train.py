@@ -21,6 +21,7 @@ class TrainConfig:
     separable: bool = arg("depthwise-separable large kernels (the efficient variant)", default=False)
     skips: bool = arg("U-Net skip connections between encoder and decoder", default=False)
     illumination: Literal["light", "light+camera"] = arg("illumination channel variant", default="light")
+    prior: bool = arg("add baseline (b)'s shadow (inflated silhouette) as an input channel", default=False)
     epochs: int = arg("maximum epochs (early stopping usually ends sooner)", default=60)
     batch_size: int = arg("batch size", default=16)
     lr: float = arg("Adam learning rate", default=1e-4)
@@ -49,10 +50,10 @@ def run(cfg: TrainConfig) -> None:
         check_writable(cfg.out, cfg.force)
     n = load_split(cfg.data, "train", keys=("theta",)).n
     try:
-        mcfg = ModelConfig(n=n, in_channels=3 if cfg.illumination == "light+camera" else 2,
+        mcfg = ModelConfig(n=n, in_channels=(3 if cfg.illumination == "light+camera" else 2) + cfg.prior,
                            base_channels=cfg.base_channels, latent_channels=cfg.latent_channels,
                            n_down=cfg.n_down, latent_kernel=cfg.latent_kernel, separable=cfg.separable,
-                           skips=cfg.skips, illumination=cfg.illumination)
+                           skips=cfg.skips, illumination=cfg.illumination, prior=cfg.prior)
     except ValueError as e:
         raise InputError(f"train: {e}") from None
     settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,

@@ -29,3 +29,19 @@ def test_predicts_one_shadow_per_light(tmp_path):
 def test_missing_weights_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="not found"):
         ShadowPredictor(tmp_path / "nope.pt")
+
+
+def test_a_prior_model_reads_baseline_b(tmp_path, monkeypatch):
+    cfg = ModelConfig(n=32, in_channels=3, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8,
+                      prior=True)
+    path = save_checkpoint(tmp_path / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
+    person = StandInPerson()
+    cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
+    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    predictor = ShadowPredictor(path)
+    seen = []
+    forward = predictor.model.forward
+    monkeypatch.setattr(predictor.model, "forward", lambda x: seen.append(x) or forward(x))
+    out = predictor.predict(mask, cam, np.array([[0.0, 3.0, 2.5]]))
+    assert out.shadows.shape == (1, 32, 32) and seen[0].shape == (1, 3, 32, 32)
+    assert (seen[0][0, 2] > 0).sum() > 20  # the prior channel holds a shadow, not a blank map

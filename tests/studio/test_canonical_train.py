@@ -72,3 +72,24 @@ def test_init_starts_from_given_weights_and_refuses_another_architecture(data, t
     other = ModelConfig(n=32, n_down=2, latent_kernel=5, base_channels=4, latent_channels=8)
     with pytest.raises(InputError, match="latent_kernel"):
         train(data, tmp_path / "o.pt", other, s, init=tmp_path / "start.pt")
+
+
+def test_init_adds_zero_weighted_prior_channel_and_trains_with_it(data, tmp_path):
+    from dataclasses import replace
+
+    from studio.canonical.checkpoint import save_checkpoint
+    from studio.canonical.prior import attach_priors
+
+    torch.manual_seed(2)
+    start = build_model(MODEL)
+    save_checkpoint(tmp_path / "start.pt", start, MODEL)
+    with_prior = replace(MODEL, in_channels=3, prior=True)
+    s = TrainSettings(max_steps=1, batch_size=8, lr=1e-12, threads=1, flip=False)
+    train(data, tmp_path / "p.pt", with_prior, s, init=tmp_path / "start.pt")
+    model, cfg, _ = load_model(last_path(tmp_path / "p.pt"))
+    assert cfg.prior and cfg.in_channels == 3
+    split = load_split(data, "train")
+    attach_priors(split, 1.3)
+    everything = np.arange(len(split))
+    plain = evaluate_loss(start, split, everything, "light", 16, "cpu")
+    assert abs(evaluate_loss(model, split, everything, "light", 16, "cpu", prior=True) - plain) < 1e-4

@@ -1,0 +1,60 @@
+"""Baseline (b)'s shadows as a CNN input (``ModelConfig.prior``; not in the paper).
+
+A model with ``prior`` reads the inflated-silhouette shadow of
+:mod:`studio.canonical.baseline_inflate` as its last input channel, so it starts from a
+shadow that has the subject's own outline and refines it. For dataset splits the priors
+are computed once per shard and cached beside it as ``prior_<shard>.npz`` (packed bits,
+with the thickness they were made with; a cache of another thickness is remade).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from studio.canonical.baseline_inflate import THICKNESS, inflated_shadow
+
+
+def entry_priors(split, idx, pad: float, thickness: float = THICKNESS) -> np.ndarray:
+    """(K, N, N) bool baseline (b) shadows of entries ``idx`` of a :class:`studio.synth.dataset.Split`."""
+    from studio.canonical.evaluate import entry_camera, entry_frame
+
+    canon = split.masks("canon", idx)
+    return np.stack([inflated_shadow(canon[j], entry_camera(split, i).center, entry_frame(split, i, pad),
+                                     split.arrays["light"][i], thickness) > 0.5
+                     for j, i in enumerate(idx)]) if len(idx) else np.zeros((0, split.n, split.n), bool)
+
+
+def _cached(path, count: int, thickness: float):
+    """The packed priors in ``path`` if it holds ``count`` entries made with ``thickness``, else None."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as z:
+            if len(z["prior"]) == count and float(z["thickness"]) == thickness:
+                return z["prior"]
+    except (OSError, ValueError, KeyError):
+        pass
+    return None
+
+
+def attach_priors(split, pad: float, thickness: float = THICKNESS) -> None:
+    """Put every entry's packed prior in ``split.arrays["prior"]``, computing missing shards' once."""
+    from calib.fileio import atomic_path
+    from studio.console import progress
+
+    shard = split.arrays["shard"]
+    ids = np.unique(shard)
+    parts = []
+    for s in progress(ids, total=len(ids), description=f"priors for {split.name}"):
+        idx = np.flatnonzero(shard == s)
+        path = split.root / split.name / f"prior_{int(s):05d}.npz"
+        packed = _cached(path, len(idx), thickness)
+        if packed is None:
+            packed = np.packbits(entry_priors(split, idx, pad, thickness), axis=-1)
+            with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+                np.savez_compressed(fh, prior=packed, thickness=np.float64(thickness))
+        parts.append((idx, packed))
+    out = np.zeros((len(shard),) + parts[0][1].shape[1:], np.uint8)
+    for idx, packed in parts:
+        out[idx] = packed
+    split.arrays["prior"] = out
