@@ -4,7 +4,8 @@ A model with ``prior`` reads the inflated-silhouette shadow of
 :mod:`studio.canonical.baseline_inflate` as its last input channel, so it starts from a
 shadow that has the subject's own outline and refines it. For dataset splits the priors
 are computed once per shard and cached beside it as ``prior_<shard>.npz`` (packed bits,
-with the thickness they were made with; a cache of another thickness is remade).
+with the thickness they were made with and a digest of the entries' inputs; a cache
+whose thickness or inputs differ, e.g. after ``studio synth dataset --force``, is remade).
 """
 
 from __future__ import annotations
@@ -24,13 +25,23 @@ def entry_priors(split, idx, pad: float, thickness: float = THICKNESS) -> np.nda
                      for j, i in enumerate(idx)]) if len(idx) else np.zeros((0, split.n, split.n), bool)
 
 
-def _cached(path, count: int, thickness: float):
-    """The packed priors in ``path`` if it holds ``count`` entries made with ``thickness``, else None."""
+def inputs_digest(split, idx) -> str:
+    """A digest of what the priors of entries ``idx`` are made from (masks, cameras, lights)."""
+    import hashlib
+
+    h = hashlib.blake2b(digest_size=16)
+    for key in ("canon", "light", "K", "R", "t", "g", "h"):
+        h.update(np.ascontiguousarray(split.arrays[key][idx]).tobytes())
+    return h.hexdigest()
+
+
+def _cached(path, digest: str, thickness: float):
+    """The packed priors in ``path`` if they were made from ``digest`` with ``thickness``, else None."""
     if not path.is_file():
         return None
     try:
         with np.load(path) as z:
-            if len(z["prior"]) == count and float(z["thickness"]) == thickness:
+            if str(z["digest"]) == digest and float(z["thickness"]) == thickness:
                 return z["prior"]
     except (OSError, ValueError, KeyError):
         pass
@@ -48,11 +59,12 @@ def attach_priors(split, pad: float, thickness: float = THICKNESS) -> None:
     for s in progress(ids, total=len(ids), description=f"priors for {split.name}"):
         idx = np.flatnonzero(shard == s)
         path = split.root / split.name / f"prior_{int(s):05d}.npz"
-        packed = _cached(path, len(idx), thickness)
+        digest = inputs_digest(split, idx)
+        packed = _cached(path, digest, thickness)
         if packed is None:
             packed = np.packbits(entry_priors(split, idx, pad, thickness), axis=-1)
             with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-                np.savez_compressed(fh, prior=packed, thickness=np.float64(thickness))
+                np.savez_compressed(fh, prior=packed, thickness=np.float64(thickness), digest=np.str_(digest))
         parts.append((idx, packed))
     out = np.zeros((len(shard),) + parts[0][1].shape[1:], np.uint8)
     for idx, packed in parts:

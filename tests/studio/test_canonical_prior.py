@@ -31,3 +31,16 @@ def test_priors_are_cached_per_shard_and_reused(tmp_path):
     attach_priors(thicker, 1.3, thickness=2 * THICKNESS)  # another thickness is remade
     assert [p.stat().st_mtime_ns for p in caches] != stamps
     assert len(load_split(root, "train")) == len(split)  # the caches are not taken for shards
+
+
+def test_regenerated_shards_get_new_priors(tmp_path):
+    root = _dataset(tmp_path)
+    split = load_split(root, "train")
+    attach_priors(split, 1.3)
+    cache = sorted((root / "train").glob("prior_*.npz"))[0]
+    stamp = cache.stat().st_mtime_ns
+    changed = load_split(root, "train")
+    changed.arrays["light"] = changed.arrays["light"] + [0.5, 0.0, 0.0]  # as if the shards were redrawn
+    attach_priors(changed, 1.3)
+    assert cache.stat().st_mtime_ns != stamp
+    assert np.array_equal(changed.arrays["prior"], np.packbits(entry_priors(changed, np.arange(len(changed)), 1.3), axis=-1))
