@@ -18,7 +18,6 @@ Usage:  .venv/bin/python scripts/pack_makehuman_assets.py [--shared /work/shared
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import re
 import tarfile

@@ -1,7 +1,6 @@
 """Real data: the Middlebury dinoSparseRing (16 calibrated views); skipped without ../shared."""
 
 import numpy as np
-import pytest
 
 from recon.frame import HullOptions, carve_frame
 from recon.mesh import hull_mesh
