@@ -57,11 +57,13 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
             lights = sequence_lights(rng, seq.truth.g(f), cam.center, thetas)
             pred = predictor.predict(mask, cam, lights, floor=seq.rig.floor, source=f"{name} frame {f}")
             canon = canonical_mask(mask, cam, pred.frame)
+            subject = {"g_error_cm": 100 * float(np.linalg.norm((pred.frame.g - seq.truth.g(f))[:2])),
+                       "h_error_percent": 100 * (pred.frame.h / seq.truth.h(f) - 1)}
             for k, L in enumerate(lights):
                 ref = rasterize_silhouette(verts, faces, pred.frame.camera(L))
                 shadows = {"cnn": pred.shadows[k], "baseline_a": planar_shadow(mask, cam, pred.frame, L),
                            "baseline_b": inflated_shadow(canon, cam.center, pred.frame, L)}
-                row = {"frame": f, "camera": name, "theta": float(pred.theta[k])}
+                row = {"frame": f, "camera": name, "theta": float(pred.theta[k]), **subject}
                 for method, shadow in shadows.items():
                     row.update({f"{method}_iou": iou(shadow, ref), f"{method}_dice": dice(shadow, ref)})
                 rows.append(row)
@@ -69,6 +71,12 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
         raise InputError(f"{seq_dir}: no frame with both a mask and a true mesh to score")
     keys = tuple(k for k in rows[0] if k.endswith(("_iou", "_dice")))
     per_frame = {k: [np.mean([r[k] for r in rows if r["frame"] == f]) for f in frames] for k in keys}
+    views = list({(r["frame"], r["camera"]): r for r in rows}.values())  # one per view, for g and h
+    subject = {"g_error_cm": summarize([r["g_error_cm"] for r in views]),
+               "h_abs_error_percent": summarize([abs(r["h_error_percent"]) for r in views]),
+               "g_error_cm_by_camera": {c: summarize([r["g_error_cm"] for r in views if r["camera"] == c])
+                                        for c in names}}
     return {"sequence": str(seq_dir), "character": seq.truth.character, "motion": seq.truth.motion,
             "checkpoint": str(predictor.path), "cameras": names, "n_frames": len(frames),
-            "summary_over_frames": {k: summarize(v) for k, v in per_frame.items()}, "rows": rows}
+            "summary_over_frames": {k: summarize(v) for k, v in per_frame.items()}, "subject": subject,
+            "rows": rows}

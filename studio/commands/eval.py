@@ -71,6 +71,10 @@ def run_sequence(cfg: EvalConfig) -> None:
     for m in ("cnn", "baseline_a", "baseline_b"):
         lines.append(f"| {m} | {s[m + '_iou']['mean']:.3f} ± {s[m + '_iou']['std']:.3f} | "
                      f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
+    g, h = r["subject"]["g_error_cm"], r["subject"]["h_abs_error_percent"]
+    by_cam = ", ".join(f"{c} {v['mean']:.1f}" for c, v in r["subject"]["g_error_cm_by_camera"].items())
+    lines += ["", f"Subject from one camera: g error {g['mean']:.1f} ± {g['std']:.1f} cm (by camera: {by_cam}), "
+              f"|h error| {h['mean']:.1f} ± {h['std']:.1f} %."]
     write_json_atomic(js, r)
     write_text_atomic(md, "\n".join(lines) + "\n")
     info("\n".join(lines))
