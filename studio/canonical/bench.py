@@ -72,6 +72,27 @@ def default_models() -> dict[str, ModelConfig]:
     }
 
 
+def time_prior(n: int = 128, repeats: int = 10) -> dict:
+    """ms per light of baseline (b)'s shadow (the ``prior`` input) for a body-sized mask at N."""
+    import time
+
+    from calib.virtual import CanonicalFrame
+    from studio.canonical.baseline_inflate import inflated_shadow
+
+    yy, xx = np.mgrid[:n, :n] / n  # a standing figure: torso ellipse, head disc, two legs
+    body = ((xx - 0.5) / 0.12) ** 2 + ((yy - 0.42) / 0.2) ** 2 <= 1
+    body |= (xx - 0.5) ** 2 + (yy - 0.16) ** 2 <= 0.06 ** 2
+    body |= (np.abs(np.abs(xx - 0.5) - 0.05) < 0.035) & (yy > 0.5) & (yy < 0.88)
+    frame = CanonicalFrame(np.zeros(3), 1.75, n=n)
+    camera, light = np.array([3.0, 0.0, 2.0]), np.array([0.5, 3.0, 2.5])
+    times = []
+    for _ in range(repeats + 1):
+        t0 = time.perf_counter()
+        inflated_shadow(body.astype(np.float32), camera, frame, light)
+        times.append(time.perf_counter() - t0)
+    return {"n": n, "ms_per_light": float(np.median(times[1:]) * 1000)}
+
+
 def run_bench(models: dict[str, ModelConfig], batches=(1, 8), device: str = "cpu", repeats: int = 10) -> dict:
     """Time every model at every batch size; returns a JSON-ready dict."""
     from studio.console import progress
@@ -84,7 +105,8 @@ def run_bench(models: dict[str, ModelConfig], batches=(1, 8), device: str = "cpu
         r.update({"model": name, "params": count_parameters(build_model(cfg)),
                   "fraction_of_peak": r["achieved_gflops"] / peak, "config": cfg.to_dict()})
         rows.append(r)
-    return {"device": device, "matmul_peak_gflops": peak, "results": rows}
+    priors = [time_prior(n, repeats) for n in sorted({cfg.n for cfg in models.values()})]
+    return {"device": device, "matmul_peak_gflops": peak, "results": rows, "prior_cpu": priors}
 
 
 def bench_chart(result: dict, path) -> None:

@@ -49,6 +49,9 @@ def run(cfg: BenchCnnConfig) -> None:
     for r in result["results"]:
         info(f"{r['model']:>20} batch {r['batch']}: {r['ms_per_frame']:7.2f} ms/frame, "
              f"{r['achieved_gflops']:6.1f} GFLOP/s ({r['fraction_of_peak']:.0%} of peak), {r['params']:,} params")
+    for p in result["prior_cpu"]:
+        info(f"{'prior (baseline b)':>20} N = {p['n']}: {p['ms_per_light']:7.2f} ms/light on the CPU "
+             "(models trained with --prior add this per light)")
 
 
 COMMANDS = [Command(("bench", "cnn"), BenchCnnConfig, run, help="time CNN inference per frame (CPU or GPU)")]

@@ -13,5 +13,7 @@ def test_bench_reports_times_flops_and_peak_fraction(tmp_path):
     row = r["results"][1]
     assert row["batch"] == 2 and row["ms_per_frame"] == pytest.approx(row["ms_per_batch"] / 2)
     assert 0 < row["fraction_of_peak"] and row["gflops_per_frame"] > 0
+    assert r["prior_cpu"][0]["n"] == 32 and r["prior_cpu"][0]["ms_per_light"] > 0
     bench_chart(r, tmp_path / "b.png")
     assert (tmp_path / "b.png").stat().st_size > 100
+
