@@ -1,6 +1,6 @@
 """Validation L1 against optimiser steps, for several ``studio train`` runs (a PNG and JSON).
 
-    python scripts/training_curves.py OUT.png LABEL=RUN.last.pt [LABEL=RUN.last.pt ...] [--offset LABEL=K]
+    python scripts/training_curves.py OUT.png LABEL=RUN.last.pt [LABEL=RUN.last.pt ...] [--offset LABEL=K] [--since K]
 
 Each run's history comes from its resumable checkpoint. ``--offset LABEL=K`` shifts a run
 that started (``--init``) from another run's weights by the K steps that run had taken,
@@ -31,6 +31,7 @@ def main(argv=None) -> int:
     ap.add_argument("out", type=Path)
     ap.add_argument("runs", nargs="+", help="LABEL=checkpoint")
     ap.add_argument("--offset", action="append", default=[], help="LABEL=steps taken before the run")
+    ap.add_argument("--since", type=int, default=0, help="plot only epochs that end after this step")
     a = ap.parse_args(argv)
     offsets = {k: int(v) for k, v in (o.split("=", 1) for o in a.offset)}
     plt = pyplot()
@@ -38,7 +39,7 @@ def main(argv=None) -> int:
     curves = {}
     for spec in a.runs:
         label, path = spec.split("=", 1)
-        hist = history(path)
+        hist = [h for h in history(path) if offsets.get(label, 0) + h["step"] > a.since]
         x = [offsets.get(label, 0) + h["step"] for h in hist]  # steps at the end of each epoch
         y = [h["val_l1"] for h in hist]
         curves[label] = {"checkpoint": path, "steps": x, "val_l1": y}
