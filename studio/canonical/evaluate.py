@@ -1,8 +1,9 @@
 """``studio eval``: the Table 3 analog and the Fig. 6 theta chart on a dataset split.
 
 For every entry: the CNN's canonical shadow, baseline (a)'s (planar homography) and
-baseline (b)'s (inflated silhouette), all scored against the true mesh's canonical shadow on the same canonical frame
-(RMSE, IoU and Dice at 0.5 / 0.95 / 0.99), and Dice in 18 theta bins of 10 degrees.
+baseline (b)'s (inflated silhouette), all scored against the true mesh's canonical shadow
+on the same canonical frame (RMSE, IoU and Dice at 0.5 / 0.95 / 0.99), and Dice in 18
+theta bins of 10 degrees.
 """
 
 from __future__ import annotations
@@ -64,17 +65,17 @@ def baseline_split(split, idx, pad: float) -> np.ndarray:
     return np.stack(out)
 
 
-def inflated_split(split, idx, pad: float) -> np.ndarray:
+def inflated_split(split, idx, pad: float, thickness: float | None = None) -> np.ndarray:
     """(K, N, N) float32 baseline (b) shadows (inflated silhouette) for entries ``idx``."""
-    from studio.canonical.baseline_inflate import inflated_shadow
+    from studio.canonical.baseline_inflate import THICKNESS, inflated_shadow
     from studio.console import progress
 
     canon = split.masks("canon", idx)
     out = []
     for j, i in enumerate(progress(idx, total=len(idx), description="baseline (b)")):
         out.append(inflated_shadow(canon[j], entry_camera(split, i).center, entry_frame(split, i, pad),
-                                   split.arrays["light"][i]))
-    return np.stack(out)
+                                   split.arrays["light"][i], THICKNESS if thickness is None else thickness))
+    return np.stack(out) if out else np.zeros((0, split.n, split.n), np.float32)
 
 
 def score(preds: dict[str, np.ndarray], ref, theta) -> dict:
@@ -148,13 +149,11 @@ def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8)
 def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, batch_size: int = 16,
              device: str = "cpu") -> tuple[dict, dict[str, np.ndarray], np.ndarray, object]:
     """Score the CNN in ``checkpoint`` and baselines (a) and (b) on a split; returns (result, preds, idx, split)."""
-    import json
-
     from studio.canonical.checkpoint import load_model
-    from studio.synth.dataset import load_split
+    from studio.synth.dataset import dataset_config, load_split
 
     split = load_split(data_root, split_name)
-    pad = float(json.loads((Path(data_root) / "dataset.json").read_text())["config"]["pad"])
+    pad = float(dataset_config(data_root)["pad"])
     model, cfg, _ = load_model(checkpoint, device=device)
     if cfg.n != split.n:
         from calib.errors import InputError

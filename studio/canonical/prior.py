@@ -12,17 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from studio.canonical.baseline_inflate import THICKNESS, inflated_shadow
+from studio.canonical.baseline_inflate import THICKNESS
 
 
 def entry_priors(split, idx, pad: float, thickness: float = THICKNESS) -> np.ndarray:
     """(K, N, N) bool baseline (b) shadows of entries ``idx`` of a :class:`studio.synth.dataset.Split`."""
-    from studio.canonical.evaluate import entry_camera, entry_frame
+    from studio.canonical.evaluate import inflated_split
 
-    canon = split.masks("canon", idx)
-    return np.stack([inflated_shadow(canon[j], entry_camera(split, i).center, entry_frame(split, i, pad),
-                                     split.arrays["light"][i], thickness) > 0.5
-                     for j, i in enumerate(idx)]) if len(idx) else np.zeros((0, split.n, split.n), bool)
+    return inflated_split(split, idx, pad, thickness) > 0.5
 
 
 def inputs_digest(split, idx) -> str:

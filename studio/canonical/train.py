@@ -6,7 +6,6 @@ Every epoch writes ``<out>`` (the best weights so far, small, for shipping) and
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -100,7 +99,7 @@ def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str,
 
 def _load_train(data_root, cfg: ModelConfig, s: TrainSettings):
     """(split, train indices, validation indices) of ``data_root``'s train split."""
-    from studio.synth.dataset import load_split
+    from studio.synth.dataset import dataset_config, load_split
 
     split = load_split(data_root, "train")
     if split.n != cfg.n:
@@ -108,15 +107,11 @@ def _load_train(data_root, cfg: ModelConfig, s: TrainSettings):
     if cfg.prior:
         from studio.canonical.prior import attach_priors
 
-        attach_priors(split, _dataset_config(data_root)["pad"])
+        attach_priors(split, dataset_config(data_root)["pad"])
     tr_idx, va_idx = split_validation(split.arrays["shard"], s.val_fraction)
     if s.max_train:
         tr_idx = tr_idx[: s.max_train]
     return split, tr_idx, va_idx
-
-
-def _dataset_config(data_root) -> dict:
-    return json.loads((Path(data_root) / "dataset.json").read_text())["config"]
 
 
 def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
@@ -180,6 +175,7 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
     checkpoint path) gives the starting weights.
     """
     from studio.console import info
+    from studio.synth.dataset import dataset_config
 
     torch = _torch_setup(s)
     split, tr_idx, va_idx = _load_train(data_root, cfg, s)
@@ -192,7 +188,7 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
         _init_weights(init, model, cfg)
     info(f"training on {len(tr_idx)} entries, validating on {len(va_idx)} "
          f"({sum(p.numel() for p in model.parameters()):,} parameters, device {s.device})")
-    dcfg = _dataset_config(data_root)
+    dcfg = dataset_config(data_root)
     meta = {"data": str(data_root), "settings": asdict(s), "pad": dcfg["pad"], "dataset": dcfg}
     started = time.perf_counter()
     while state.epoch < s.epochs and state.bad_epochs < s.patience:

@@ -338,6 +338,14 @@ class Split:
         return unpack_masks(self.arrays[key][idx], self.n)
 
 
+def dataset_config(root) -> dict:
+    """The sampling config stored in ``root/dataset.json`` (one-line error if it is not a dataset)."""
+    meta = Path(root) / "dataset.json"
+    if not meta.is_file():
+        raise InputError(f"{root}: not a dataset (no dataset.json)")
+    return json.loads(meta.read_text())["config"]
+
+
 def load_split(root, split: str, keys: tuple[str, ...] | None = None) -> Split:
     """Read every shard of ``split`` under ``root`` (``keys`` limits which arrays are kept).
 
