@@ -28,8 +28,12 @@ def sequence_lights(rng, g, camera_center, thetas) -> np.ndarray:
 
 
 def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limit: int = 0, seed: int = 0,
-                      device: str = "cpu") -> dict:
-    """Per-frame canonical IoU / Dice of the CNN and baselines (a) and (b) against the true mesh."""
+                      device: str = "cpu") -> tuple[dict, list[dict]]:
+    """Per-frame canonical IoU / Dice of the CNN and baselines (a) and (b) against the true mesh.
+
+    Returns (result, examples): ``examples`` holds the middle frame's textures, one dict per
+    camera and light with ``canon``, ``truth`` and every method's (N, N) shadow.
+    """
     from calib.errors import InputError
     from studio.canonical.baseline_inflate import inflated_shadow
     from studio.canonical.baseline_planar import planar_shadow
@@ -46,7 +50,7 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
     frames = [f for f in seq.frames if seq.truth.has_mesh(f)][: limit or None]
     rng = np.random.default_rng(seed)
     thetas = (np.arange(n_lights) + 0.5) * 180.0 / n_lights
-    rows = []
+    rows, examples = [], []
     for f in progress(frames, total=len(frames), description=f"scoring {seq.root.name}"):
         verts, faces = seq.truth.mesh(f)
         for name in names:
@@ -67,6 +71,8 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
                 for method, shadow in shadows.items():
                     row.update({f"{method}_iou": iou(shadow, ref), f"{method}_dice": dice(shadow, ref)})
                 rows.append(row)
+                if f == frames[len(frames) // 2]:
+                    examples.append({**row, "canon": canon, "truth": ref, **shadows})
     if not rows:
         raise InputError(f"{seq_dir}: no frame with both a mask and a true mesh to score")
     keys = tuple(k for k in rows[0] if k.endswith(("_iou", "_dice")))
@@ -79,4 +85,50 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
     return {"sequence": str(seq_dir), "character": seq.truth.character, "motion": seq.truth.motion,
             "checkpoint": str(predictor.path), "cameras": names, "n_frames": len(frames),
             "summary_over_frames": {k: summarize(v) for k, v in per_frame.items()}, "subject": subject,
-            "rows": rows}
+            "rows": rows}, examples
+
+
+def overlay(truth, pred) -> np.ndarray:
+    """(N, N) truth and prediction -> (N, N, 3) uint8 BGR: white both, red truth only, cyan prediction only."""
+    t, p = np.asarray(truth) >= 0.5, np.asarray(pred) >= 0.5
+    img = np.zeros(t.shape + (3,), np.uint8)
+    img[t & p] = 255
+    img[t & ~p] = (0, 0, 255)
+    img[~t & p] = (255, 255, 0)
+    return img
+
+
+def example_grid(examples: list[dict], path, methods=("cnn", "baseline_a", "baseline_b")):
+    """A PNG: per camera and light, the canonical mask, then each method over the truth (:func:`overlay`)."""
+    from calib.fileio import write_image_atomic
+
+    rows = []
+    for e in examples:
+        tiles = [np.repeat((np.asarray(e["canon"]) >= 0.5).astype(np.uint8)[..., None] * 255, 3, -1)]
+        tiles += [overlay(e["truth"], e[m]) for m in methods]
+        rows.append(np.concatenate([np.pad(t, ((1, 1), (1, 1), (0, 0)), constant_values=128) for t in tiles], 1))
+    return write_image_atomic(path, np.concatenate(rows, 0))
+
+
+def theta_chart(result: dict, path, n_bins: int, methods=("cnn", "baseline_a", "baseline_b")):
+    """IoU@0.5 against the camera-light angle, ``n_bins`` bins over 0-180 degrees, one line per method."""
+    from reports.charts import pyplot, save_figure
+    from reports.metrics import binned_mean
+
+    plt = pyplot()
+    rows = result["rows"]
+    edges = np.linspace(0, 180, n_bins + 1)
+    theta = [r["theta"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for m in methods:
+        b = binned_mean([r[f"{m}_iou"] for r in rows], theta, edges)
+        centres = (edges[:-1] + edges[1:]) / 2
+        ax.plot(centres, b["mean"], marker="o", label=m)
+        ax.fill_between(centres, b["mean"] - b["std"], b["mean"] + b["std"], alpha=0.2)
+    ax.set(xlabel="camera-light angle theta (deg)", ylabel="IoU @ 0.5", xlim=(0, 180), ylim=(0, 1),
+           title=f"{result['character']}: {result['n_frames']} frames, cameras {', '.join(result['cameras'])}")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    save_figure(fig, path, dpi=120)
+    return path

@@ -13,7 +13,8 @@ class EvalConfig:
     checkpoint: Path = arg("CNN checkpoint (.pt)", positional=True)
     data: Path = arg("dataset folder (from `studio synth dataset`), or a synthetic sequence folder "
                      "with truth/ (scores characters never trained on)", positional=True)
-    out: Path = arg("output folder for eval.json, eval.md, theta_dice.png, examples.png",
+    out: Path = arg("output folder for eval.json, eval.md, theta_dice.png, examples.png (a sequence: "
+                    "eval_sequence.json, eval_sequence.md, theta_iou.png, examples.png)",
                     default=Path("eval_out"))
     split: str = arg("dataset split to score", default="test")
     cameras: list[str] = arg("sequence cameras to predict from (default: all)", default_factory=list)
@@ -56,13 +57,14 @@ def run(cfg: EvalConfig) -> None:
 
 def run_sequence(cfg: EvalConfig) -> None:
     from calib.fileio import check_writable, write_json_atomic, write_text_atomic
-    from studio.canonical.sequence_eval import evaluate_sequence
+    from studio.canonical.sequence_eval import evaluate_sequence, example_grid, theta_chart
     from studio.console import info
 
     js, md = cfg.out / "eval_sequence.json", cfg.out / "eval_sequence.md"
-    for p in (js, md):
+    chart, grid = cfg.out / "theta_iou.png", cfg.out / "examples.png"
+    for p in (js, md, chart, grid):
         check_writable(p, cfg.force)
-    r = evaluate_sequence(cfg.checkpoint, cfg.data, cfg.cameras or None, cfg.lights, limit=cfg.limit,
+    r, examples = evaluate_sequence(cfg.checkpoint, cfg.data, cfg.cameras or None, cfg.lights, limit=cfg.limit,
                           device=cfg.device)
     s = r["summary_over_frames"]
     lines = [f"# Canonical shadows on {r['character']} ({r['motion']}), {r['n_frames']} frames, "
@@ -75,9 +77,15 @@ def run_sequence(cfg: EvalConfig) -> None:
     by_cam = ", ".join(f"{c} {v['mean']:.1f}" for c, v in r["subject"]["g_error_cm_by_camera"].items())
     lines += ["", f"Subject from one camera: g error {g['mean']:.1f} ± {g['std']:.1f} cm (by camera: {by_cam}), "
               f"|h error| {h['mean']:.1f} ± {h['std']:.1f} %."]
+    lines += ["", "`theta_iou.png`: IoU against the camera-light angle. `examples.png`: the middle frame, one row "
+              "per camera and light: the canonical mask, then cnn, baseline_a and baseline_b over the truth "
+              "(white both, red missed, cyan spurious)."]
     write_json_atomic(js, r)
     write_text_atomic(md, "\n".join(lines) + "\n")
+    theta_chart(r, chart, cfg.lights)
+    example_grid(examples, grid)
     info("\n".join(lines))
+    info(f"wrote {js}, {md}, {chart}, {grid}")
 
 
 COMMANDS = [Command(("eval",), EvalConfig, run, help="score the CNN and baselines (a) and (b) on a dataset split or sequence")]

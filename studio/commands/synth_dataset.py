@@ -23,6 +23,8 @@ class SynthDatasetConfig:
                                  default_factory=list)
     test_motions: list[str] = arg("motions held out for the test split",
                                   default_factory=lambda: ["cmu_16_27_fastwalk_turn", "cmu_35_01_walk"])
+    reshape_fraction: float = arg("fraction of characters given random part proportions (big heads, long "
+                                  "arms, thick limbs) beyond MakeHuman's human range", default=0.0)
     workers: int = arg("parallel worker processes", default=1)
     force: bool = arg("regenerate shards that already exist", default=False)
 
@@ -31,12 +33,15 @@ def run(cfg: SynthDatasetConfig) -> None:
     from studio.console import info
     from studio.synth.dataset import DatasetConfig, MakeHumanSource, generate_dataset
 
+    if not 0.0 <= cfg.reshape_fraction <= 1.0:
+        raise InputError(f"synth dataset: --reshape-fraction {cfg.reshape_fraction} is outside [0, 1]")
     if cfg.n < 1 or cfg.size % 8 or len(cfg.image_size) != 2 or cfg.shard_size < 1:
         raise InputError("synth dataset: need --n >= 1, --size a multiple of 8, --image-size W H, "
                          "--shard-size >= 1")
     n_test = cfg.n // 10 if cfg.n_test < 0 else cfg.n_test
     dcfg = DatasetConfig(n=cfg.size, pad=cfg.pad, image_size=tuple(cfg.image_size), shard_size=cfg.shard_size,
-                         seed=cfg.seed, test_bodies=tuple(cfg.test_bodies), test_motions=tuple(cfg.test_motions))
+                         seed=cfg.seed, reshape_fraction=cfg.reshape_fraction,
+                         test_bodies=tuple(cfg.test_bodies), test_motions=tuple(cfg.test_motions))
     desc = generate_dataset(cfg.out, MakeHumanSource(), dcfg, cfg.n, max(n_test, 1), force=cfg.force,
                             workers=cfg.workers)
     for name, d in desc["splits"].items():

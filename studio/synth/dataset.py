@@ -18,7 +18,8 @@ channel), ``image`` (K, H, ceil(W/8)); and per entry ``light`` (3,), ``K`` (3, 3
 ``R`` (3, 3), ``t`` (3,), ``dist`` (5,), ``g``/``g_true`` (3,), ``h``/``h_true``,
 ``longitude``, ``theta``, ``light_elevation``, ``camera_elevation``,
 ``light_distance``, ``camera_distance``, ``body``, ``motion`` (indices into the
-split's lists in dataset.json) and ``frame``. Shard i of a split is generated from
+split's lists in dataset.json), ``variant`` (0, or the seed of the body's reshaped
+proportions) and ``frame``. Shard i of a split is generated from
 its own seed (SeedSequence(seed, split, i)), so shards are reproducible one by one
 and an interrupted run resumes at the first missing shard.
 """
@@ -61,7 +62,9 @@ class CharacterSource(Protocol):
 
     def motion_names(self) -> list[str]: ...
 
-    def character(self, body_id: str, motion: str) -> PosedCharacter: ...
+    def character(self, body_id: str, motion: str, variant: int = 0) -> PosedCharacter:
+        """``variant`` 0: the body as catalogued; otherwise a seed for reshaped proportions."""
+        ...
 
 
 class MakeHumanSource:
@@ -83,13 +86,15 @@ class MakeHumanSource:
 
         return list(motion_names())
 
-    def _build(self, body_id: str, motion: str):
+    def _build(self, body_id: str, motion: str, variant: int):
         from studio.synth.makehuman import MakeHumanCharacter, body_params
+        from studio.synth.makehuman.proportions import sample_proportions
 
-        return MakeHumanCharacter(body_params(body_id), motion)
+        props = sample_proportions(np.random.default_rng(variant)) if variant else None
+        return MakeHumanCharacter(body_params(body_id), motion, proportions=props)
 
-    def character(self, body_id: str, motion: str) -> PosedCharacter:
-        return _PerturbedPose(self._make(body_id, motion), self.perturb_deg)
+    def character(self, body_id: str, motion: str, variant: int = 0) -> PosedCharacter:
+        return _PerturbedPose(self._make(body_id, motion, variant), self.perturb_deg)
 
 
 class _PerturbedPose:
@@ -118,6 +123,7 @@ class DatasetConfig:
     views_per_pose: int = 4
     shard_size: int = 512
     seed: int = 0
+    reshape_fraction: float = 0.0  # of characters with random part proportions (makehuman/proportions.py)
     test_bodies: tuple[str, ...] = ()
     test_motions: tuple[str, ...] = ("cmu_16_27_fastwalk_turn", "cmu_35_01_walk")
 
@@ -215,6 +221,16 @@ def _character_entries(rng, char, cfg: DatasetConfig, thetas) -> list[dict]:
     return out
 
 
+def _draw_variant(rng, fraction: float) -> int:
+    """0 (the catalogued body) or a proportions seed, for ``fraction`` of characters.
+
+    Draws nothing when ``fraction`` is 0, so datasets made before reshaping stay reproducible.
+    """
+    if fraction <= 0 or rng.random() >= fraction:
+        return 0
+    return int(rng.integers(1, 2**62))
+
+
 def generate_shard(source: CharacterSource, cfg: DatasetConfig, split: str, index: int,
                    bodies: list[str], motions: list[str], size: int) -> dict[str, np.ndarray]:
     """``size`` entries of ``split`` for shard ``index`` (reproducible from the seed) -> stacked arrays."""
@@ -224,12 +240,13 @@ def generate_shard(source: CharacterSource, cfg: DatasetConfig, split: str, inde
     entries: list[dict] = []
     while len(entries) < size:
         b, m = int(rng.integers(len(bodies))), int(rng.integers(len(motions)))
-        char = source.character(bodies[b], motions[m])
+        variant = _draw_variant(rng, cfg.reshape_fraction)
+        char = source.character(bodies[b], motions[m], variant)
         k = min(per_char, size - len(entries))
         thetas = 180.0 * (rng.permutation(k) + rng.random(k)) / k  # stratified over 0-180
         new = _character_entries(rng, char, cfg, thetas)
         for e in new:
-            e["body"], e["motion"] = b, m
+            e["body"], e["motion"], e["variant"] = b, m, variant
         entries.extend(new)
     return pack_entries(entries[:size])
 
@@ -294,7 +311,8 @@ def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: 
     meta = out / "dataset.json"
     if meta.exists() and not force:
         old = json.loads(meta.read_text())
-        if old["config"] != json.loads(json.dumps(desc["config"])) or old["splits"] != desc["splits"]:
+        old_cfg = {**json.loads(json.dumps(DatasetConfig().to_dict())), **old["config"]}  # older fields
+        if old_cfg != json.loads(json.dumps(desc["config"])) or old["splits"] != desc["splits"]:
             raise InputError(f"{meta}: a different dataset is already here (use --force to overwrite)")
         info(f"resuming the dataset in {out}")
     write_json_atomic(meta, desc)

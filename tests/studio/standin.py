@@ -75,6 +75,6 @@ class StandInSource:
     def motion_names(self):
         return list(self.motions)
 
-    def character(self, body_id, motion):
+    def character(self, body_id, motion, variant=0):
         scale, width = self.bodies[body_id]
         return StandInPerson(scale, width, self.motions[motion])

@@ -78,3 +78,31 @@ def test_synth_dataset_command_with_makehuman_bodies(tmp_path):
     test = load_split(out, "test")
     assert len(test) == 4 and set(test.arrays["body"]) <= set(range(len(desc["test"]["bodies"])))
     assert main(args[:3] + ["--n", "8"]) == 1  # a different dataset is already there: one-line error
+
+
+class RecordingSource(StandInSource):
+    def __init__(self):
+        super().__init__()
+        self.variants = []
+
+    def character(self, body_id, motion, variant=0):
+        self.variants.append(variant)
+        return super().character(body_id, motion, variant)
+
+
+@pytest.mark.parametrize("fraction", [0.0, 1.0])
+def test_reshaped_characters_get_a_variant_seed(fraction):
+    from dataclasses import replace
+
+    source = RecordingSource()
+    a = generate_shard(source, replace(CFG, reshape_fraction=fraction), "train", 0, ["b0"], ["m0"], 8)
+    assert (a["variant"] != 0).all() == (fraction == 1.0) and (a["variant"] == 0).all() == (fraction == 0.0)
+    assert set(source.variants) == set(a["variant"].tolist())
+
+
+def test_resume_accepts_a_dataset_written_before_a_config_field_existed(dataset):
+    meta = dataset / "dataset.json"
+    desc = json.loads(meta.read_text())
+    del desc["config"]["reshape_fraction"]
+    meta.write_text(json.dumps(desc))
+    generate_dataset(dataset, StandInSource(), CFG, n_train=16, n_test=8)  # resumes, no error

@@ -7,6 +7,7 @@ import scipy.sparse as sp
 from calib.errors import InputError
 from .assets import body_data
 from .params import BodyParams
+from .proportions import Proportions, reshape_rest
 from .proxy import deleted_verts, fit_proxy, proxy_faces, proxy_weights
 from .retarget import Motion, load_motion
 from .shape import joints, morphed_base, to_world
@@ -52,12 +53,13 @@ class MakeHumanCharacter:
     """A MakeHuman body posed by a BVH clip (see :class:`studio.synth.character.Character`).
 
     Vertices are world metres, Z up; the body faces -Y at rest and its feet rest on z = 0
-    (the clip's floor is fitted to the lowest point of sampled frames, see ``_clip_floor``). ``root_motion=False`` keeps the body in place
-    horizontally (vertical bobbing stays).
+    (the clip's floor is fitted to the lowest point of sampled frames, see ``_clip_floor``).
+    ``root_motion=False`` keeps the body in place horizontally (vertical bobbing stays).
+    ``proportions`` rescales the skeleton's parts in the rest pose (:mod:`.proportions`).
     """
 
     def __init__(self, params: BodyParams, motion: Motion | str, *, root_motion: bool = True,
-                 name: str | None = None):
+                 name: str | None = None, proportions: Proportions | None = None):
         from scipy.spatial.transform import Rotation
 
         self.params = params
@@ -71,6 +73,9 @@ class MakeHumanCharacter:
         self.bone_names = [str(n) for n in d["bone_names"]]
         self._parents = d["bone_parents"].astype(np.int64)
         self._heads = to_world(joints(base, "head"))
+        if proportions is not None:
+            self._rest, self._heads = reshape_rest(self._rest, self._weights, self._heads, self._parents,
+                                                   self.bone_names, proportions)
         lift = self._rest[:, 2].min()
         self._rest[:, 2] -= lift
         self._heads[:, 2] -= lift
