@@ -89,12 +89,12 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
 
 
 def overlay(truth, pred) -> np.ndarray:
-    """(N, N) truth and prediction -> (N, N, 3) uint8 BGR: white both, red truth only, cyan prediction only."""
+    """(N, N) truth and prediction -> (N, N, 3) uint8 RGB: white both, red truth only, cyan prediction only."""
     t, p = np.asarray(truth) >= 0.5, np.asarray(pred) >= 0.5
     img = np.zeros(t.shape + (3,), np.uint8)
     img[t & p] = 255
-    img[t & ~p] = (0, 0, 255)
-    img[~t & p] = (255, 255, 0)
+    img[t & ~p] = (255, 0, 0)
+    img[~t & p] = (0, 255, 255)
     return img
 
 

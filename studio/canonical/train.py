@@ -97,17 +97,21 @@ def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str,
     return total / max(count, 1)
 
 
-def _load_train(data_root, cfg: ModelConfig, s: TrainSettings):
-    """(split, train indices, validation indices) of ``data_root``'s train split."""
-    from studio.synth.dataset import dataset_config, load_split
+def _load_train(data_roots, cfg: ModelConfig, s: TrainSettings):
+    """(split, train indices, validation indices) of the train splits of ``data_roots``, combined."""
+    from studio.synth.dataset import concat_splits, dataset_config, load_split
 
-    split = load_split(data_root, "train")
-    if split.n != cfg.n:
-        raise InputError(f"{data_root}: dataset is N = {split.n} but the model is N = {cfg.n}")
-    if cfg.prior:
-        from studio.canonical.prior import attach_priors
+    splits = []
+    for root in data_roots:
+        split = load_split(root, "train")
+        if split.n != cfg.n:
+            raise InputError(f"{root}: dataset is N = {split.n} but the model is N = {cfg.n}")
+        if cfg.prior:
+            from studio.canonical.prior import attach_priors
 
-        attach_priors(split, dataset_config(data_root)["pad"])
+            attach_priors(split, dataset_config(root)["pad"])
+        splits.append(split)
+    split = concat_splits(splits)
     tr_idx, va_idx = split_validation(split.arrays["shard"], s.val_fraction)
     if s.max_train:
         tr_idx = tr_idx[: s.max_train]
@@ -167,18 +171,20 @@ def _init_weights(path, model, cfg: ModelConfig) -> None:
     info(f"starting from the weights of {path}" + (f" (+{added} zero-weighted input channels)" if added else ""))
 
 
-def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = False,
+def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = False,
           init=None) -> TrainState:
-    """Train on ``data_root``'s train split (10% held for validation); checkpoints at ``out``.
+    """Train on the train splits of ``data_roots`` (a dataset folder or a list of them; 10% held
+    for validation); checkpoints at ``out``.
 
     ``resume`` continues from ``<out stem>.last.pt`` if it exists; otherwise ``init`` (a
     checkpoint path) gives the starting weights.
     """
     from studio.console import info
-    from studio.synth.dataset import dataset_config
 
     torch = _torch_setup(s)
-    split, tr_idx, va_idx = _load_train(data_root, cfg, s)
+    data_roots = [data_roots] if isinstance(data_roots, (str, Path)) else list(data_roots)
+    dcfg = _common_config(data_roots)
+    split, tr_idx, va_idx = _load_train(data_roots, cfg, s)
     model = build_model(cfg).to(s.device)
     opt = torch.optim.Adam(model.parameters(), lr=s.lr)
     state = TrainState()
@@ -188,15 +194,16 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
         _init_weights(init, model, cfg)
     info(f"training on {len(tr_idx)} entries, validating on {len(va_idx)} "
          f"({sum(p.numel() for p in model.parameters()):,} parameters, device {s.device})")
-    dcfg = dataset_config(data_root)
-    meta = {"data": str(data_root), "settings": asdict(s), "pad": dcfg["pad"], "dataset": dcfg}
+    data = str(data_roots[0]) if len(data_roots) == 1 else [str(r) for r in data_roots]
+    meta = {"data": data, "settings": asdict(s), "pad": dcfg[0]["pad"],
+            "dataset": dcfg[0] if len(dcfg) == 1 else dcfg}
     started = time.perf_counter()
     while state.epoch < s.epochs and state.bad_epochs < s.patience:
         if s.max_steps and state.step >= s.max_steps:
             break
         t0 = time.perf_counter()
         if s.reload and state.epoch:
-            split, tr_idx, va_idx = _load_train(data_root, cfg, s)  # pick up shards written meanwhile
+            split, tr_idx, va_idx = _load_train(data_roots, cfg, s)  # pick up shards written meanwhile
         train_loss = _run_epoch(model, opt, split, tr_idx, cfg, s, state)
         val = evaluate_loss(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device, cfg.prior)
         _update_state(state, val, train_loss, time.perf_counter() - t0, s.min_rel_improvement)
@@ -216,6 +223,18 @@ def train(data_root, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fal
     if state.bad_epochs >= s.patience:
         info(f"early stop: no {s.min_rel_improvement:.0%} improvement for {s.patience} epochs")
     return state
+
+
+def _common_config(data_roots) -> list[dict]:
+    """The datasets' configs; one-line error unless they share the canonical frame (N, pad)."""
+    from studio.synth.dataset import dataset_config
+
+    cfgs = [dataset_config(r) for r in data_roots]
+    for r, c in zip(data_roots[1:], cfgs[1:]):
+        if (c["n"], c["pad"]) != (cfgs[0]["n"], cfgs[0]["pad"]):
+            raise InputError(f"{r}: N = {c['n']}, pad {c['pad']} differ from {data_roots[0]}'s "
+                             f"N = {cfgs[0]['n']}, pad {cfgs[0]['pad']}; they cannot train one model")
+    return cfgs
 
 
 def _update_state(state: TrainState, val: float, train_loss: float, seconds: float,

@@ -11,7 +11,8 @@ from studio.cliargs import Command, arg
 
 @dataclass
 class TrainConfig:
-    data: Path = arg("dataset folder (from `studio synth dataset`)", positional=True)
+    data: list[Path] = arg("dataset folder(s) from `studio synth dataset` (several train together, "
+                           "e.g. natural and reshaped bodies)", positional=True)
     out: Path = arg("checkpoint to write (best weights; <stem>.last.pt holds the resumable state)",
                     default=Path("shadow_cnn.pt"))
     n_down: int = arg("encoder downsampling blocks (latent side = N / 2^n_down)", default=3)
@@ -48,7 +49,7 @@ def run(cfg: TrainConfig) -> None:
 
     if not cfg.resume:
         check_writable(cfg.out, cfg.force)
-    n = load_split(cfg.data, "train", keys=("theta",)).n
+    n = load_split(cfg.data[0], "train", keys=("theta",)).n
     try:
         mcfg = ModelConfig(n=n, in_channels=(3 if cfg.illumination == "light+camera" else 2) + cfg.prior,
                            base_channels=cfg.base_channels, latent_channels=cfg.latent_channels,

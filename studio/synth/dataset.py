@@ -392,3 +392,40 @@ def load_split(root, split: str, keys: tuple[str, ...] | None = None) -> Split:
     arrays = {k: (np.concatenate(v) if v[0].ndim else v[0]) for k, v in parts.items()}
     d = desc["splits"][split]
     return Split(root, split, arrays, d["bodies"], d["motions"], int(desc["config"]["n"]))
+
+
+def concat_splits(splits: list[Split]) -> Split:
+    """Several datasets' splits (same N) as one, e.g. natural and reshaped bodies together.
+
+    Shard indices are offset so they stay distinct (validation holds out whole shards of
+    each); ``body`` / ``motion`` indices are remapped onto the union of the splits' lists.
+    """
+    if len(splits) == 1:
+        return splits[0]
+    first = splits[0]
+    bodies = sorted({b for s in splits for b in s.bodies})
+    motions = sorted({m for s in splits for m in s.motions})
+    parts: dict[str, list] = {}
+    offset = 0
+    for s in splits:
+        if s.n != first.n:
+            raise InputError(f"{s.root}: dataset is N = {s.n} but {first.root} is N = {first.n}")
+        a = dict(s.arrays)
+        a["shard"] = a["shard"] + offset
+        offset = int(a["shard"].max()) + 1
+        a["body"] = np.searchsorted(bodies, np.asarray(s.bodies)[a["body"]])
+        a["motion"] = np.searchsorted(motions, np.asarray(s.motions)[a["motion"]])
+        for k, v in a.items():
+            parts.setdefault(k, []).append(v)
+    arrays = {}
+    for k, v in parts.items():
+        if v[0].ndim == 0:
+            if any(x != v[0] for x in v):
+                raise InputError(f"datasets {[str(s.root) for s in splits]} differ in {k!r}; they cannot be combined")
+            arrays[k] = v[0]
+        elif any(x.shape[1:] != v[0].shape[1:] for x in v) or len(v) != len(splits):
+            raise InputError(f"datasets {[str(s.root) for s in splits]} differ in {k!r} (image size or fields); "
+                             "they cannot be combined")
+        else:
+            arrays[k] = np.concatenate(v)
+    return Split(first.root, first.name, arrays, bodies, motions, first.n)

@@ -53,4 +53,4 @@ def test_overlay_colours():
 
     t = np.array([[1, 1, 0, 0]], float)
     p = np.array([[1, 0, 1, 0]], float)
-    np.testing.assert_array_equal(overlay(t, p)[0], [[255, 255, 255], [0, 0, 255], [255, 255, 0], [0, 0, 0]])
+    np.testing.assert_array_equal(overlay(t, p)[0], [[255, 255, 255], [255, 0, 0], [0, 255, 255], [0, 0, 0]])

@@ -93,3 +93,22 @@ def test_init_adds_zero_weighted_prior_channel_and_trains_with_it(data, tmp_path
     everything = np.arange(len(split))
     plain = evaluate_loss(start, split, everything, "light", 16, "cpu")
     assert abs(evaluate_loss(model, split, everything, "light", 16, "cpu", prior=True) - plain) < 1e-4
+
+
+def test_trains_on_two_datasets_together_and_refuses_another_frame(data, tmp_path):
+    from dataclasses import replace
+
+    from calib.errors import InputError
+    from studio.canonical.checkpoint import read_checkpoint
+
+    cfg = DatasetConfig(n=32, image_size=(96, 72), poses_per_character=2, views_per_pose=4, shard_size=16,
+                        test_bodies=("b1",), test_motions=("m2",), seed=5, reshape_fraction=1.0)
+    other = tmp_path / "other"
+    generate_dataset(other, StandInSource(), cfg, n_train=16, n_test=1)
+    state = train([data, other], tmp_path / "m.pt", MODEL, TrainSettings(max_steps=1, batch_size=8, threads=1))
+    assert state.history[-1]["n_train"] + state.history[-1]["n_val"] == 32
+    assert read_checkpoint(last_path(tmp_path / "m.pt"))["meta"]["data"] == [str(data), str(other)]
+    padded = tmp_path / "padded"
+    generate_dataset(padded, StandInSource(), replace(cfg, pad=1.5), n_train=16, n_test=1)
+    with pytest.raises(InputError, match="pad"):
+        train([data, padded], tmp_path / "m2.pt", MODEL, TrainSettings(max_steps=1, threads=1))

@@ -106,3 +106,30 @@ def test_resume_accepts_a_dataset_written_before_a_config_field_existed(dataset)
     del desc["config"]["reshape_fraction"]
     meta.write_text(json.dumps(desc))
     generate_dataset(dataset, StandInSource(), CFG, n_train=16, n_test=8)  # resumes, no error
+
+
+def test_concat_splits_keeps_shards_distinct_and_remaps_bodies(dataset, tmp_path):
+    from studio.synth.dataset import concat_splits
+
+    other = tmp_path / "other"  # the same bodies listed in another order: b1 held out of train
+    generate_dataset(other, StandInSource(), CFG, n_train=8, n_test=8)
+    a, b = load_split(dataset, "train"), load_split(other, "train")
+    b.bodies = b.bodies[::-1]  # as if the other dataset listed them differently
+    both = concat_splits([a, b])
+    assert len(both) == len(a) + len(b) and both.n == a.n
+    assert len(set(both.arrays["shard"])) == len(set(a.arrays["shard"])) + len(set(b.arrays["shard"]))
+    names = np.asarray(both.bodies)[both.arrays["body"]]
+    np.testing.assert_array_equal(names[len(a):], np.asarray(b.bodies)[b.arrays["body"]])
+    np.testing.assert_array_equal(both.masks("shadow", np.arange(len(a), len(both))),
+                                  b.masks("shadow", np.arange(len(b))))
+
+
+def test_concat_splits_refuses_different_sizes(dataset, tmp_path):
+    from dataclasses import replace
+
+    from studio.synth.dataset import concat_splits
+
+    big = tmp_path / "big"
+    generate_dataset(big, StandInSource(), replace(CFG, n=64), n_train=8, n_test=8)
+    with pytest.raises(InputError, match="N = 64"):
+        concat_splits([load_split(dataset, "train"), load_split(big, "train")])
