@@ -390,6 +390,8 @@ def load_split(root, split: str, keys: tuple[str, ...] | None = None) -> Split:
         except (OSError, ValueError) as e:
             raise InputError(f"{p}: unreadable shard ({e})") from None
     arrays = {k: (np.concatenate(v) if v[0].ndim else v[0]) for k, v in parts.items()}
+    if "variant" not in arrays and (keys is None or "variant" in keys):  # made before reshaping existed
+        arrays["variant"] = np.zeros(len(arrays["shard"]), np.int64)
     d = desc["splits"][split]
     return Split(root, split, arrays, d["bodies"], d["motions"], int(desc["config"]["n"]))
 

@@ -133,3 +133,14 @@ def test_concat_splits_refuses_different_sizes(dataset, tmp_path):
     generate_dataset(big, StandInSource(), replace(CFG, n=64), n_train=8, n_test=8)
     with pytest.raises(InputError, match="N = 64"):
         concat_splits([load_split(dataset, "train"), load_split(big, "train")])
+
+
+def test_a_dataset_made_before_reshaping_loads_with_variant_zero(tmp_path):
+    out = tmp_path / "old"
+    generate_dataset(out, StandInSource(), CFG, n_train=8, n_test=8)
+    shard = out / "train" / "shard_00000.npz"
+    with np.load(shard) as z:
+        arrays = {k: z[k] for k in z.files if k != "variant"}
+    np.savez_compressed(shard, **arrays)
+    split = load_split(out, "train")
+    assert (split.arrays["variant"] == 0).all() and len(split.arrays["variant"]) == len(split)
