@@ -15,6 +15,7 @@
 #   N_TRAIN   training entries to generate (default 40000); N_TEST test entries (default 2000)
 #   INIT      weights to start from (default: the shipped model when N = 128, else none)
 #   DEVICE    torch device (default cuda); WORKERS dataset processes (default 14)
+#   RESHAPE   fraction of characters with reshaped proportions (default 0; both splits)
 #
 # $OUT gets (at most 8 files): the best checkpoint, train.log, eval.json, eval.md,
 # theta_dice.png, examples.png, bench_cnn.json and bench_cnn.png.
@@ -27,6 +28,7 @@ N_TRAIN=${N_TRAIN:-40000}
 N_TEST=${N_TEST:-2000}
 DEVICE=${DEVICE:-cuda}
 WORKERS=${WORKERS:-14}
+RESHAPE=${RESHAPE:-0}
 WORK=${WORK:-/tmp/gpu_cnn}
 PYTHON=${PYTHON:-python3}
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}" PYTHONUNBUFFERED=1
@@ -43,7 +45,7 @@ torch.cuda.get_device_name() if torch.cuda.is_available() else '')"
 start=$(date +%s)
 if [ ! -f "$WORK/ds$N/dataset.json" ]; then
   studio synth dataset "$WORK/ds$N" --n "$N_TRAIN" --n-test "$N_TEST" --size "$N" --image-size $IMAGE \
-    --workers "$WORKERS"
+    --reshape-fraction "$RESHAPE" --workers "$WORKERS"
 fi
 echo "dataset ready after $(( $(date +%s) - start )) s"
 
