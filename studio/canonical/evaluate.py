@@ -108,26 +108,11 @@ def markdown_table(result: dict) -> str:
 
 def theta_chart(result: dict, path) -> Path:
     """Dice@0.5 per 10-degree theta bin, one line per method (the paper's Fig. 6)."""
-    from reports.charts import pyplot, save_figure
+    from reports.charts import theta_chart as chart
 
-    plt = pyplot()
-
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    centres = THETA_EDGES[:-1] + 5
-    for name, r in result["methods"].items():
-        b = r["theta_bins"]
-        mean, std = np.array(b["dice_mean"], float), np.array(b["dice_std"], float)
-        ax.plot(centres, mean, marker="o", label=name)
-        ax.fill_between(centres, mean - std, mean + std, alpha=0.2)
-    ax.set_xlabel("camera-light angle theta (deg)")
-    ax.set_ylabel("Dice @ 0.5")
-    ax.set_xlim(0, 180)
-    ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    save_figure(fig, path, dpi=120)
-    return Path(path)
+    series = {name: (r["theta_bins"]["dice_mean"], r["theta_bins"]["dice_std"])
+              for name, r in result["methods"].items()}
+    return chart(THETA_EDGES[:-1] + 5, series, path, "Dice @ 0.5")
 
 
 def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8) -> Path:

@@ -13,6 +13,7 @@ import numpy as np
 
 from recon.raster import rasterize_silhouette
 from reports.metrics import dice, iou, summarize
+from studio.canonical.evaluate import METHODS
 
 
 def sequence_lights(rng, g, camera_center, thetas) -> np.ndarray:
@@ -98,7 +99,7 @@ def overlay(truth, pred) -> np.ndarray:
     return img
 
 
-def example_grid(examples: list[dict], path, methods=("cnn", "baseline_a", "baseline_b")):
+def example_grid(examples: list[dict], path, methods=METHODS):
     """A PNG: per camera and light, the canonical mask, then each method over the truth (:func:`overlay`)."""
     from calib.fileio import write_image_atomic
 
@@ -110,25 +111,17 @@ def example_grid(examples: list[dict], path, methods=("cnn", "baseline_a", "base
     return write_image_atomic(path, np.concatenate(rows, 0))
 
 
-def theta_chart(result: dict, path, n_bins: int, methods=("cnn", "baseline_a", "baseline_b")):
+def theta_chart(result: dict, path, n_bins: int, methods=METHODS):
     """IoU@0.5 against the camera-light angle, ``n_bins`` bins over 0-180 degrees, one line per method."""
-    from reports.charts import pyplot, save_figure
+    from reports.charts import theta_chart as chart
     from reports.metrics import binned_mean
 
-    plt = pyplot()
     rows = result["rows"]
     edges = np.linspace(0, 180, n_bins + 1)
     theta = [r["theta"] for r in rows]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    series = {}
     for m in methods:
         b = binned_mean([r[f"{m}_iou"] for r in rows], theta, edges)
-        centres = (edges[:-1] + edges[1:]) / 2
-        ax.plot(centres, b["mean"], marker="o", label=m)
-        ax.fill_between(centres, b["mean"] - b["std"], b["mean"] + b["std"], alpha=0.2)
-    ax.set(xlabel="camera-light angle theta (deg)", ylabel="IoU @ 0.5", xlim=(0, 180), ylim=(0, 1),
-           title=f"{result['character']}: {result['n_frames']} frames, cameras {', '.join(result['cameras'])}")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    save_figure(fig, path, dpi=120)
-    return path
+        series[m] = (b["mean"], b["std"])
+    title = f"{result['character']}: {result['n_frames']} frames, cameras {', '.join(result['cameras'])}"
+    return chart((edges[:-1] + edges[1:]) / 2, series, path, "IoU @ 0.5", title)

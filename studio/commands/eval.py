@@ -57,6 +57,7 @@ def run(cfg: EvalConfig) -> None:
 
 def run_sequence(cfg: EvalConfig) -> None:
     from calib.fileio import check_writable, write_json_atomic, write_text_atomic
+    from studio.canonical.evaluate import METHODS
     from studio.canonical.sequence_eval import evaluate_sequence, example_grid, theta_chart
     from studio.console import info
 
@@ -64,13 +65,13 @@ def run_sequence(cfg: EvalConfig) -> None:
     chart, grid = cfg.out / "theta_iou.png", cfg.out / "examples.png"
     for p in (js, md, chart, grid):
         check_writable(p, cfg.force)
-    r, examples = evaluate_sequence(cfg.checkpoint, cfg.data, cfg.cameras or None, cfg.lights, limit=cfg.limit,
-                          device=cfg.device)
+    r, examples = evaluate_sequence(cfg.checkpoint, cfg.data, cfg.cameras or None, cfg.lights,
+                                    limit=cfg.limit, device=cfg.device)
     s = r["summary_over_frames"]
     lines = [f"# Canonical shadows on {r['character']} ({r['motion']}), {r['n_frames']} frames, "
              f"cameras {', '.join(r['cameras'])}, {cfg.lights} lights per frame", "",
              "| method | IoU@0.5 (mean ± std over frames) | Dice@0.5 |", "|---|---|---|"]
-    for m in ("cnn", "baseline_a", "baseline_b"):
+    for m in METHODS:
         lines.append(f"| {m} | {s[m + '_iou']['mean']:.3f} ± {s[m + '_iou']['std']:.3f} | "
                      f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
     g, h = r["subject"]["g_error_cm"], r["subject"]["h_abs_error_percent"]
