@@ -68,9 +68,21 @@ def write_text_atomic(path, text: str, force: bool = True) -> Path:
     return Path(path)
 
 
+def json_nulls(obj):
+    """``obj`` with every NaN float (numpy scalars included) replaced by None, in nested dicts,
+    lists and tuples: an undefined metric (e.g. the IoU of two empty masks) is written as null."""
+    if isinstance(obj, float):  # np.float64 is a float too
+        return None if obj != obj else obj
+    if isinstance(obj, dict):
+        return {k: json_nulls(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_nulls(v) for v in obj]
+    return obj
+
+
 def write_json_atomic(path, obj, force: bool = True) -> Path:
-    """Write ``obj`` as indented JSON to ``path`` atomically."""
-    return write_text_atomic(path, json.dumps(obj, indent=2) + "\n", force)
+    """Write ``obj`` as indented JSON to ``path`` atomically; NaN is written as null (:func:`json_nulls`)."""
+    return write_text_atomic(path, json.dumps(json_nulls(obj), indent=2) + "\n", force)
 
 
 def write_image_atomic(path, image, force: bool = True) -> Path:

@@ -10,8 +10,11 @@ Schema (version 1; metres, world Z up, see :mod:`calib.camera` for conventions):
                            "R": [[...], [...], [...]],           # cam_from_world rotation
                            "t": [x, y, z]}}}                     # cam_from_world translation
 
-A missing ``floor`` means "unknown": ``Rig.floor`` is None and callers may estimate
-it (``recon``) or assume z = 0.
+A missing ``floor`` means "unknown": ``Rig.floor`` is None and ``studio process``
+estimates it from the hulls (and says so). ``units`` is the unit of every length in the
+file (``m``, ``dm``, ``cm`` or ``mm``); the cameras stay in the file's frame and unit, and
+:class:`calib.similarity.Similarity` maps them once to the internal world (metres, Z up,
+floor z = 0).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from calib.camera import Camera
 from calib.errors import CalibError
 from calib.fileio import write_json_atomic
 from calib.plane import Plane
+from calib.similarity import metres_per_unit
 
 REQUIRED = ("image_size", "K", "R", "t")
 
@@ -39,13 +43,16 @@ class Rig:
         cameras: name -> Camera, in file order.
         floor: the floor plane, or None when calib.json does not give one.
         up: (3,) float, world up (default +Z).
+        units: the unit of the file's lengths (``m``, ``dm``, ``cm``, ``mm``).
     """
 
     cameras: dict[str, Camera]
     floor: Plane | None = None
     up: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    units: str = "m"
 
     def __post_init__(self):
+        metres_per_unit(self.units, "calibration")
         for name, cam in self.cameras.items():
             if cam.name != name:
                 raise CalibError(f"camera {name!r}: its name field says {cam.name!r}")
@@ -69,7 +76,11 @@ class Rig:
         return self.floor if self.floor is not None else Plane(self.up, 0.0)
 
     def subset(self, names) -> "Rig":
-        return Rig({n: self[n] for n in names}, self.floor, self.up)
+        return Rig({n: self[n] for n in names}, self.floor, self.up, self.units)
+
+    @property
+    def metres_per_unit(self) -> float:
+        return metres_per_unit(self.units)
 
 
 def _finite(value, where: str):
@@ -114,8 +125,8 @@ def rig_from_dict(d: dict, source: str = "calib.json") -> Rig:
         raise CalibError(f"{source}: missing the key 'cameras'")
     if d.get("version", 1) != 1:
         raise CalibError(f"{source}: unsupported version {d.get('version')!r} (this tool reads version 1)")
-    if d.get("units", "m") != "m":
-        raise CalibError(f"{source}: units must be 'm', got {d.get('units')!r}")
+    units = d.get("units", "m")
+    metres_per_unit(units, source)
     cams = d["cameras"]
     if not isinstance(cams, dict) or not cams:
         raise CalibError(f"{source}: 'cameras' must be a non-empty object")
@@ -130,11 +141,11 @@ def rig_from_dict(d: dict, source: str = "calib.json") -> Rig:
         except CalibError as e:
             raise CalibError(f"{source}: {e}") from None
     up = _finite(d.get("world_up", [0, 0, 1]), f"{source}: world_up")
-    return Rig(cameras, floor, up)
+    return Rig(cameras, floor, up, units)
 
 
 def rig_to_dict(rig: Rig) -> dict:
-    d = {"version": 1, "units": "m", "world_up": [float(v) for v in rig.up]}
+    d = {"version": 1, "units": rig.units, "world_up": [float(v) for v in rig.up]}
     if rig.floor is not None:
         d["floor"] = rig.floor.to_dict()
     d["cameras"] = {n: camera_to_dict(c) for n, c in rig.cameras.items()}

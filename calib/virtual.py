@@ -1,4 +1,4 @@
-"""Virtual cameras: the canonical shadow and canonical segmentation cameras (DESIGN.md).
+"""Virtual cameras: the canonical shadow and canonical segmentation cameras (docs/design.md).
 
 Both canonical planes are pinhole cameras that look at the body centre
 ``O = g + (h / 2) up`` and frame a square of side ``s = pad * h`` metres on the plane
@@ -77,6 +77,42 @@ class CanonicalFrame:
         K = [[f, 0, c], [0, f, c], [0, 0, 1]]
         return Camera.look_at(eye, O, self.up, K=K, image_size=(self.n, self.n), name=name)
 
+    def normal(self, eye) -> np.ndarray:
+        """(3,) float, world: the canonical plane's unit normal (O - eye) / |O - eye| for ``eye`` (3,) world."""
+        d = self.center - np.asarray(eye, float)
+        return d / np.linalg.norm(d)
+
+    def to_dict(self, eye=None) -> dict:
+        """The frame's saved form (the one every writer uses; read back by :meth:`from_dict`).
+
+        It holds what defines the frame, ``g``, ``h``, ``up``, ``n`` and ``pad``, and what
+        follows from it, the centre ``O`` and the side ``size`` in metres. With an ``eye``
+        (3,) world (a light), the plane's ``eye`` and ``normal`` are added.
+        """
+        d = {"g": _floats(self.g), "h": float(self.h), "up": _floats(self.up), "n": int(self.n),
+             "pad": float(self.pad), "center": _floats(self.center), "size": float(self.side)}
+        if eye is not None:
+            d["eye"], d["normal"] = _floats(eye), _floats(self.normal(eye))
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "canonical frame") -> "CanonicalFrame":
+        """The frame written by :meth:`to_dict`; one-line InputError if a field is missing or
+        the derived fields (centre, size, normal) disagree with the defining ones."""
+        try:
+            frame = cls(np.asarray(d["g"], float), float(d["h"]), n=int(d["n"]), pad=float(d["pad"]),
+                        up=np.asarray(d["up"], float))
+        except (KeyError, TypeError, ValueError) as e:
+            raise InputError(f"{where}: needs g, h, up, n and pad ({e!r})") from None
+        checks = [("center", frame.center), ("size", frame.side)]
+        if "eye" in d:
+            checks.append(("normal", frame.normal(d["eye"])))
+        for key, value in checks:
+            if key in d and not np.allclose(np.asarray(d[key], float), value, rtol=1e-6, atol=1e-6):
+                raise InputError(f"{where}: {key} {d[key]} does not follow from g, h, up and pad "
+                                 f"(expected {np.round(value, 6).tolist()})")
+        return frame
+
     def gobo_corners(self, light, distance) -> np.ndarray:
         """(4, 3) float, world: the canonical shadow's quad at ``distance`` metres from ``light``.
 
@@ -91,6 +127,10 @@ class CanonicalFrame:
         mid = L + distance * z
         return np.stack([mid - half * x - half * y, mid + half * x - half * y,
                          mid + half * x + half * y, mid - half * x + half * y])
+
+
+def _floats(v) -> list[float]:
+    return [float(x) for x in np.ravel(v)]
 
 
 def canonical_homography(camera: Camera, frame: CanonicalFrame) -> np.ndarray:

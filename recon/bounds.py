@@ -9,6 +9,9 @@ linear programs. A side of a mask box that touches the image border bounds nothi
 
 from __future__ import annotations
 
+from functools import lru_cache
+from itertools import combinations
+
 import numpy as np
 
 from calib.camera import Camera
@@ -59,8 +62,6 @@ def frustum_bounds(cameras: list[Camera], masks, floor: Plane | None = None, pad
     leave it unbounded (default: 3x the cameras' spread). Raises :class:`InputError`
     when the frusta do not meet.
     """
-    from scipy.optimize import linprog
-
     A, b = [], []
     for cam, m in zip(cameras, masks):
         ai, bi = frustum_halfspaces(cam, *mask_box(cam, m))
@@ -74,15 +75,72 @@ def frustum_bounds(cameras: list[Camera], masks, floor: Plane | None = None, pad
     mid = centers.mean(0)
     spread = max(float(np.ptp(centers, axis=0).max()), 1.0)
     limit = 3 * spread if limit is None else limit
-    var_bounds = [(m - limit, m + limit) for m in mid]
-    lo, hi = np.zeros(3), np.zeros(3)
+    if len(A) + 6 <= MAX_ENUMERATED:
+        lo, hi = _box_by_vertices(A, b, mid - limit, mid + limit)
+    else:
+        lo, hi = _box_by_linprog(A, b, mid - limit, mid + limit)
+    return lo - pad, hi + pad
+
+
+MAX_ENUMERATED = 64  # up to this many half-spaces, the box comes from the polytope's vertices
+
+
+def _no_intersection() -> InputError:
+    return InputError("the cameras' silhouette frusta do not intersect: the calibration and the "
+                      "masks disagree (no point is seen inside every mask)")
+
+
+def _box_by_vertices(A, b, lo, hi, chunk: int = 20000) -> tuple[np.ndarray, np.ndarray]:
+    """The axis-aligned box of ``{x : A x <= b, lo <= x <= hi}`` from its vertices: every three
+    half-spaces whose planes meet in one point give a candidate, kept when it satisfies all of them.
+
+    The same box as six linear programs (the optimum of a linear objective over a bounded polytope is
+    attained at a vertex), without an LP solver: a few milliseconds for the ~40 half-spaces of 8 cameras.
+    """
+    A = np.concatenate([A, np.eye(3), -np.eye(3)])
+    b = np.concatenate([b, hi, -lo])
+    norm = np.linalg.norm(A, axis=1)
+    A, b = A / norm[:, None], b / norm  # unit normals: b is a distance, the tolerance in metres
+    tol = 1e-9 * max(1.0, float(np.abs(b).max()))
+    i, j, k = _triples(len(A))
+    best_lo, best_hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for s in range(0, len(i), chunk):
+        a0, a1, a2 = A[i[s:s + chunk]], A[j[s:s + chunk]], A[k[s:s + chunk]]
+        c12, c20, c01 = np.cross(a1, a2), np.cross(a2, a0), np.cross(a0, a1)
+        det = np.einsum("ij,ij->i", a0, c12)
+        ok = np.abs(det) > 1e-9
+        if not ok.any():
+            continue
+        x = (b[i[s:s + chunk], None] * c12 + b[j[s:s + chunk], None] * c20 + b[k[s:s + chunk], None] * c01)[ok]
+        x /= det[ok, None]
+        x = x[np.all(x @ A.T <= b + tol, axis=1)]
+        if len(x):
+            best_lo = np.minimum(best_lo, x.min(axis=0))
+            best_hi = np.maximum(best_hi, x.max(axis=0))
+    if not np.all(np.isfinite(best_lo)):
+        raise _no_intersection()
+    return best_lo, best_hi
+
+
+@lru_cache(maxsize=8)
+def _triples(n: int):
+    """All index triples i < j < k below ``n``: three (T,) int arrays."""
+    t = np.array(list(combinations(range(n), 3)), np.int64).reshape(-1, 3)
+    return t[:, 0], t[:, 1], t[:, 2]
+
+
+def _box_by_linprog(A, b, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    """The same box by six linear programs (scipy's HiGHS), for many half-spaces."""
+    from scipy.optimize import linprog
+
+    var_bounds = list(zip(lo, hi))
+    out_lo, out_hi = np.zeros(3), np.zeros(3)
     for axis in range(3):
-        for sign, out in ((1, lo), (-1, hi)):
+        for sign, out in ((1, out_lo), (-1, out_hi)):
             c = np.zeros(3)
             c[axis] = sign
             res = linprog(c, A_ub=A, b_ub=b, bounds=var_bounds, method="highs")
             if res.status != 0:
-                raise InputError("the cameras' silhouette frusta do not intersect: the calibration and the "
-                                 "masks disagree (no point is seen inside every mask)")
+                raise _no_intersection()
             out[axis] = res.x[axis]
-    return lo - pad, hi + pad
+    return out_lo, out_hi

@@ -34,7 +34,7 @@ from calib.errors import InputError
 from calib.plane import Plane
 from recon.cellproject import IN, MIXED, OUT, CellProjector, FloorClassifier
 from recon.grid import Grid
-from recon.undistort import ideal_view
+from recon.undistort import ideal_view, project_points
 
 OUTSIDE_POLICIES = ("keep", "carve")
 SAMPLES = ("center", "corners")
@@ -227,6 +227,6 @@ def outside_report(hull: Hull, cameras: list[Camera], max_points: int = 20000) -
         if len(pts) == 0:
             out[cam.name] = 0.0
             continue
-        uv, z = cam.project_with_depth(pts)
-        out[cam.name] = float(np.mean(~cam.in_image(uv) | (z <= 1e-6)))
+        u, v, z = project_points(cam, pts)
+        out[cam.name] = float(np.mean(~cam.in_image(np.stack([u, v], axis=1)) | (z <= 1e-6)))
     return out

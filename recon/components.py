@@ -21,6 +21,7 @@ import numpy as np
 
 from calib.camera import Camera
 from recon.grid import Grid
+from recon.undistort import project_points
 
 MIN_VOXELS = 27
 UNIQUE_SHARE = 0.2
@@ -49,12 +50,30 @@ def _label(occupancy):
     """(nx, ny, nz) bool -> (labels int32 (0 = empty, 1.. = pieces by decreasing size), sizes largest first)."""
     from scipy import ndimage
 
-    labels, n = ndimage.label(occupancy, structure=np.ones((3, 3, 3), bool))
+    occupancy = np.asarray(occupancy, bool)
+    full = np.zeros(occupancy.shape, np.int32)
+    box = _box(occupancy)
+    if box is None:
+        return full, np.zeros(0, np.int64)
+    labels, n = ndimage.label(occupancy[box], structure=np.ones((3, 3, 3), bool))  # on the occupied box only
     sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
     order = np.argsort(-sizes, kind="stable")
     relabel = np.zeros(n + 1, np.int32)
     relabel[order + 1] = np.arange(1, n + 1)
-    return relabel[labels], sizes[order]
+    full[box] = relabel[labels]
+    return full, sizes[order]
+
+
+def _box(occupancy):
+    """(nx, ny, nz) bool -> the slices of its occupied box (None if empty)."""
+    out = []
+    for a in range(3):
+        other = tuple(b for b in range(3) if b != a)
+        hit = np.flatnonzero(occupancy.any(axis=other))
+        if len(hit) == 0:
+            return None
+        out.append(slice(int(hit[0]), int(hit[-1]) + 1))
+    return tuple(out)
 
 
 def surface(occupancy) -> np.ndarray:
@@ -83,13 +102,14 @@ def unique_shares(labels, n: int, grid: Grid, cameras: list[Camera]) -> np.ndarr
     pts = grid.centers(idx)
     shares = np.zeros((n, len(cameras)))
     for c, cam in enumerate(cameras):
-        uv, z = cam.project_with_depth(pts)
+        u, v, z = project_points(cam, pts)
         ok = z > 1e-6
         px = grid.voxel_size * cam.K[0, 0] / np.median(z[ok]) if ok.any() else 1.0
         b = max(2.0, 2.0 * px)
         cols = int(np.ceil(cam.width / b)) + 2
-        bins = (np.floor(uv[:, 1] / b).astype(np.int64) + 1) * cols + np.floor(uv[:, 0] / b).astype(np.int64) + 1
-        keys = np.unique(bins[ok] * n + lab[ok])  # each (bin, piece) once
+        with np.errstate(invalid="ignore"):
+            bins = (np.floor(v / b).astype(np.int64) + 1) * cols + np.floor(u / b).astype(np.int64) + 1
+        keys = _unique(bins[ok] * n + lab[ok])  # each (bin, piece) once
         pair_bin, pair_lab = keys // n, keys % n
         starts = np.r_[True, pair_bin[1:] != pair_bin[:-1]]  # keys are sorted by bin
         run = np.diff(np.r_[np.flatnonzero(starts), len(keys)])
@@ -98,6 +118,18 @@ def unique_shares(labels, n: int, grid: Grid, cameras: list[Camera]) -> np.ndarr
         single = np.bincount(pair_lab[alone], minlength=n)
         shares[:, c] = single / np.maximum(total, 1)
     return shares
+
+
+def _unique(keys) -> np.ndarray:
+    """np.unique of (N,) int64 keys, by marking a table when their range is small (no sort)."""
+    if len(keys) == 0:
+        return keys
+    lo, hi = int(keys.min()), int(keys.max())
+    if hi - lo > 8 * len(keys) + (1 << 20):
+        return np.unique(keys)
+    seen = np.zeros(hi - lo + 1, bool)
+    seen[keys - lo] = True
+    return np.flatnonzero(seen) + lo
 
 
 def supported_pieces(occupancy, grid: Grid, cameras: list[Camera]) -> Pieces:

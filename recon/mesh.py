@@ -1,5 +1,6 @@
 """Hull occupancy -> a clean triangle mesh: the chosen pieces (or the largest component),
-marching cubes, Taubin smoothing, optional quadric decimation to a triangle budget, and PLY output.
+marching cubes, Taubin smoothing, optional quadric decimation to a triangle budget; and the
+project's one PLY reader and writer (:func:`read_ply`, :func:`write_ply`).
 """
 
 from __future__ import annotations
@@ -50,6 +51,26 @@ def largest_component(occupancy) -> np.ndarray:
     return labels == int(np.argmax(sizes))
 
 
+def _mixed_cubes(inside) -> np.ndarray:
+    """(nx, ny, nz) bool -> the same shape, True at every corner of each cube whose 8 corners are not
+    all on one side: the only cubes marching cubes puts triangles in. skimage tests one corner of each
+    cube against its ``mask``; marking all 8 makes the output the same as without a mask, only faster."""
+    a = inside.view(np.uint8)
+    nx, ny, nz = (max(d - 1, 0) for d in a.shape)
+    n = np.zeros((nx, ny, nz), np.uint8)
+    for i in (0, 1):
+        for j in (0, 1):
+            for k in (0, 1):
+                n += a[i:nx + i, j:ny + j, k:nz + k]
+    mixed = (n > 0) & (n < 8)
+    mask = np.zeros(a.shape, bool)
+    for i in (0, 1):
+        for j in (0, 1):
+            for k in (0, 1):
+                mask[i:nx + i, j:ny + j, k:nz + k] |= mixed
+    return mask
+
+
 def marching_cubes(occupancy, grid: Grid, distance=None) -> Mesh:
     """(nx, ny, nz) bool on ``grid`` -> its iso-surface (world).
 
@@ -68,34 +89,66 @@ def marching_cubes(occupancy, grid: Grid, distance=None) -> Mesh:
 
         vol = np.pad(surface_field(occupancy, grid, distance), 1, constant_values=-grid.voxel_size)
         level = 0.0
-    v, f, _, _ = measure.marching_cubes(vol, level=level, spacing=(grid.voxel_size,) * 3)
+    v, f, _, _ = measure.marching_cubes(vol, level=level, spacing=(grid.voxel_size,) * 3,
+                                        mask=_mixed_cubes(vol > level))
     v = v + grid.origin + (0.5 - 1.0) * grid.voxel_size  # padded index 1 is voxel 0, whose centre is +0.5
     return Mesh(v, f[:, ::-1].astype(np.int64))  # skimage faces point inward for level sets of occupancy
 
 
-def taubin(mesh: Mesh, iterations: int = 10, lamb: float = 0.5, nu: float = 0.53) -> Mesh:
-    """Taubin smoothing (trimesh): removes the voxel staircase without shrinking the shape."""
-    if iterations <= 0:
-        return mesh
-    import trimesh
-    from trimesh import smoothing
+def umbrella_operator(faces, n_vertices: int):
+    """(F, 3) faces -> (V, V) scipy.sparse CSR: the equal-weight Laplacian ("umbrella") of the mesh.
 
-    tm = trimesh.Trimesh(mesh.vertices.copy(), mesh.faces, process=False)
-    smoothing.filter_taubin(tm, lamb=lamb, nu=nu, iterations=iterations)
-    return Mesh(np.asarray(tm.vertices), mesh.faces)
+    Row ``a`` holds ``1 / k`` at each of the ``k`` vertices that ``a``'s faces' directed edges ``a -> b``
+    lead to, each once, as trimesh's ``laplacian_calculation(equal_weight=True)``; a vertex without
+    neighbours has an empty row.
+    """
+    from scipy.sparse import csr_matrix
+
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    src, dst = f.ravel(), f[:, [1, 2, 0]].ravel()
+    lap = csr_matrix((np.ones(len(src)), (src, dst)), shape=(n_vertices, n_vertices))  # duplicates summed
+    lap.sort_indices()
+    count = np.diff(lap.indptr)
+    lap.data = np.repeat(1.0 / np.maximum(count, 1), count)  # each neighbour once, weighted 1 / k
+    return lap
+
+
+def taubin(mesh: Mesh, iterations: int = 10, lamb: float = 0.5, nu: float = 0.53) -> Mesh:
+    """Taubin smoothing: removes the voxel staircase without shrinking the shape.
+
+    Each pass moves every vertex towards the mean of its neighbours (:func:`umbrella_operator`), by
+    ``lamb`` on even passes and by ``-nu`` on odd ones (trimesh's ``filter_taubin``, without trimesh).
+    """
+    if iterations <= 0 or mesh.n_faces == 0:
+        return mesh
+    v = np.array(mesh.vertices, float)
+    lap = umbrella_operator(mesh.faces, len(v))
+    for index in range(iterations):
+        dot = lap @ v - v
+        if index % 2 == 0:
+            v += lamb * dot
+        else:
+            v -= nu * dot
+    return Mesh(v, mesh.faces)
 
 
 def decimate(mesh: Mesh, budget: int) -> Mesh:
-    """Quadric decimation (open3d) to at most ``budget`` triangles; unchanged when already within it."""
+    """Quadric edge-collapse decimation (Fast Quadric Mesh Simplification, via ``fast_simplification``)
+    to at most ``budget`` triangles; unchanged when already within it."""
     if budget <= 0 or mesh.n_faces <= budget:
         return mesh
-    import open3d as o3d
+    import fast_simplification
 
-    m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(mesh.vertices),
-                                  o3d.utility.Vector3iVector(mesh.faces.astype(np.int32)))
-    m = m.simplify_quadric_decimation(target_number_of_triangles=int(budget))
-    m.remove_unreferenced_vertices()
-    return Mesh(np.asarray(m.vertices), np.asarray(m.triangles, np.int64))
+    v, f = fast_simplification.simplify(np.ascontiguousarray(mesh.vertices, np.float64),
+                                        np.ascontiguousarray(mesh.faces, np.int32),
+                                        target_count=int(budget), agg=7)
+    f = np.asarray(f, np.int64).reshape(-1, 3)
+    used = np.zeros(len(v), bool)
+    used[f.ravel()] = True
+    if not used.all():  # drop unreferenced vertices
+        remap = np.cumsum(used) - 1
+        v, f = v[used], remap[f]
+    return Mesh(np.asarray(v, float), f)
 
 
 def crop(occupancy, grid: Grid) -> tuple[np.ndarray, Grid]:
@@ -120,17 +173,17 @@ def hull_mesh(occupancy, grid: Grid, smooth: int = 10, budget: int = 0, largest_
 
 
 def write_ply(path, mesh: Mesh, force: bool = True):
-    """Write ``mesh`` as a binary PLY, atomically."""
-    import trimesh
-
-    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    """Write ``mesh`` as a binary PLY (:func:`ply_bytes`), atomically; the project's one PLY writer."""
     with atomic_path(path, force) as tmp:
-        tmp.write_bytes(tm.export(file_type="ply"))
+        tmp.write_bytes(ply_bytes(mesh.vertices, mesh.faces))
     return path
 
 
 def read_ply(path) -> Mesh:
-    """Read a triangle mesh (PLY or any format trimesh knows); one-line error when unreadable."""
+    """Read a triangle mesh (PLY or any format trimesh knows); one-line error when unreadable.
+
+    The project's one mesh reader (hulls, truth meshes).
+    """
     import trimesh
 
     try:
@@ -140,3 +193,20 @@ def read_ply(path) -> Mesh:
     if len(tm.faces) == 0:
         raise InputError(f"{path}: the mesh has no triangles")
     return Mesh(np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64))
+
+
+def ply_bytes(vertices, faces) -> bytes:
+    """(V, 3) float vertices, world and (F, 3) int faces -> a binary little-endian PLY file's bytes.
+
+    Vertices are stored as float32 (sub-micrometre at studio scale), faces as
+    ``uchar`` counts with ``int`` indices, which every PLY reader accepts (the layout
+    trimesh writes, without its comment line).
+    """
+    v = np.ascontiguousarray(np.asarray(vertices, "<f4").reshape(-1, 3))
+    f = np.asarray(faces, np.int64).reshape(-1, 3)
+    rows = np.empty(len(f), dtype=[("n", "u1"), ("idx", "<i4", (3,))])
+    rows["n"], rows["idx"] = 3, f
+    header = ("ply\nformat binary_little_endian 1.0\n"
+              f"element vertex {len(v)}\nproperty float x\nproperty float y\nproperty float z\n"
+              f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n")
+    return header.encode("ascii") + v.tobytes() + rows.tobytes()

@@ -16,7 +16,7 @@ import numpy as np
 from calib.camera import Camera
 from calib.plane import Plane
 from recon.grid import Grid
-from recon.undistort import ideal_view
+from recon.undistort import ideal_view, project_points
 
 
 class _View:
@@ -30,9 +30,10 @@ class _View:
 
     def value(self, points) -> np.ndarray:
         """(N, 3) world -> (N,) float: the bilinear mask value at each projection."""
-        uv, z = self.camera.project_with_depth(points)
-        u = np.clip(uv[:, 0], -1.0, self.w) + 1.0  # padded pixel coordinates
-        v = np.clip(uv[:, 1], -1.0, self.h) + 1.0
+        u, v, z = project_points(self.camera, points)
+        with np.errstate(invalid="ignore"):
+            u = np.clip(u, -1.0, self.w) + 1.0  # padded pixel coordinates
+            v = np.clip(v, -1.0, self.h) + 1.0
         u0 = np.clip(np.floor(u).astype(np.int64), 0, self.w)
         v0 = np.clip(np.floor(v).astype(np.int64), 0, self.h)
         fu, fv = u - u0, v - v0
@@ -58,20 +59,38 @@ class HullTest:
         self.views = [_View(c, m, keep_outside) for c, m in zip(cameras, masks)]
         self.floor = floor
         self.grid = grid
-        self.near = None
-        if occupancy is not None:
-            from scipy import ndimage
+        self.occ = None if occupancy is None else np.asarray(occupancy, bool)
 
-            self.near = np.pad(ndimage.maximum_filter(np.asarray(occupancy, bool), size=3), 1)  # dilated by a voxel
+    def _near(self, pts) -> np.ndarray:
+        """(N, 3) world -> (N,) bool: in or next to (26-neighbour) an occupied voxel.
+
+        The occupancy is dilated by a voxel only over the box the points fall in (a thin slab at the
+        feet, for :func:`recon.subject.contact_point`), not over the whole grid.
+        """
+        from scipy import ndimage
+
+        dims = np.array(self.occ.shape)
+        idx = self.grid.index_of(pts)
+        inside = np.all((idx >= 0) & (idx < dims), axis=1)
+        out = np.zeros(len(pts), bool)
+        if not inside.any():
+            return out
+        idx = idx[inside]
+        lo, hi = idx.min(axis=0), idx.max(axis=0) + 1
+        a, b = np.maximum(lo - 1, 0), np.minimum(hi + 1, dims)  # the box and its neighbours
+        block = self.occ[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+        near = ndimage.maximum_filter(np.pad(block, 1), size=3)[1:-1, 1:-1, 1:-1]
+        q = idx - a
+        out[inside] = near[q[:, 0], q[:, 1], q[:, 2]]
+        return out
 
     def __call__(self, points) -> np.ndarray:
         pts = np.asarray(points, float).reshape(-1, 3)
         ok = np.ones(len(pts), bool)
         if self.floor is not None:
             ok &= self.floor.signed_distance(pts) >= 0
-        if self.near is not None:
-            idx = np.clip(self.grid.index_of(pts) + 1, 0, np.array(self.near.shape) - 1)
-            ok &= self.near[idx[:, 0], idx[:, 1], idx[:, 2]]
+        if self.occ is not None:
+            ok &= self._near(pts)
         for view in self.views:
             i = np.flatnonzero(ok)
             if len(i) == 0:

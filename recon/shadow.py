@@ -1,6 +1,6 @@
 """Shadows of any mesh (the hull, or a synthetic sequence's true mesh) from a point light.
 
-- :func:`canonical_shadow`: the canonical shadow of DESIGN.md, the mesh's silhouette seen
+- :func:`canonical_shadow`: the canonical shadow of docs/design.md, the mesh's silhouette seen
   from the light L on the canonical plane (the canonical camera of
   :class:`calib.virtual.CanonicalFrame` at L), N x N texels.
 - :func:`floor_shadow`: the shadow the mesh casts on the floor plane, as seen in a chosen

@@ -105,7 +105,12 @@ def slab_samples(points, floor: Plane, base: float, band: float, cell: float, pe
     axes = floor_axes(floor.normal)
     cells = np.floor(near @ axes.T / cell).astype(np.int64)
     ring = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)])
-    cells = np.unique((cells[:, None, :] + ring[None]).reshape(-1, 2), axis=0)
+    cells = (cells[:, None, :] + ring[None]).reshape(-1, 2)
+    if len(cells):  # np.unique(cells, axis=0), on one int64 key per cell (the same rows, in the same order)
+        lo = cells.min(axis=0)
+        span = int(cells[:, 1].max() - lo[1]) + 1
+        key = np.unique((cells[:, 0] - lo[0]) * span + (cells[:, 1] - lo[1]))
+        cells = np.stack([key // span + lo[0], key % span + lo[1]], axis=1)
     step = cell / per_cell
     sub = (np.array([(i, j) for i in range(per_cell) for j in range(per_cell)]) + 0.5) * step
     uv = (cells[:, None, :] * cell + sub[None]).reshape(-1, 2)

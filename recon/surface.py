@@ -19,7 +19,7 @@ import numpy as np
 
 from calib.camera import Camera
 from recon.grid import Grid
-from recon.undistort import ideal_view
+from recon.undistort import ideal_view, project_columns
 
 _REMAP_WIDTH = 4096  # cv2.remap wants maps under 32767 rows: points go in rows of this many
 
@@ -78,25 +78,27 @@ class SilhouetteDistance:
             ideal, m = ideal_view(cam, mask, keep_outside)
             self.views.append((ideal, pixel_sdf(m), 0.5 * (ideal.K[0, 0] + ideal.K[1, 1])))
 
-    def _one(self, camera: Camera, sdf, focal: float, points) -> np.ndarray:
+    def _one(self, camera: Camera, sdf, focal: float, xyz) -> np.ndarray:
+        """(3, N) world coordinates as rows -> (N,) metres to this camera's silhouette cone."""
         import cv2
 
-        uv, z = camera.project_with_depth(points)
-        n = len(uv)
+        u, v, z = project_columns(camera, xyz)
+        n = len(u)
         rows = -(-n // _REMAP_WIDTH)
         maps = np.zeros((2, rows * _REMAP_WIDTH), np.float32)
-        maps[:, :n] = uv.T
+        maps[0, :n] = u
+        maps[1, :n] = v
         px = cv2.remap(sdf, maps[0].reshape(rows, -1), maps[1].reshape(rows, -1), cv2.INTER_LINEAR,
                        borderMode=cv2.BORDER_REPLICATE).ravel()[:n]
         h, w = sdf.shape
-        seen = (z > 1e-6) & (uv[:, 0] >= -0.5) & (uv[:, 0] <= w - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] <= h - 0.5)
+        seen = (z > 1e-6) & (u >= -0.5) & (u <= w - 0.5) & (v >= -0.5) & (v <= h - 0.5)
         return np.where(seen, px * np.maximum(z, 1e-6) / focal, np.inf if self.keep else -np.inf)
 
     def __call__(self, points) -> np.ndarray:
-        p = np.asarray(points, float).reshape(-1, 3)
-        d = np.full(len(p), np.inf)
+        xyz = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3).T)
+        d = np.full(xyz.shape[1], np.inf)
         for camera, sdf, focal in self.views:
-            d = np.minimum(d, self._one(camera, sdf, focal, p))
+            np.minimum(d, self._one(camera, sdf, focal, xyz), out=d)
         return d
 
 
@@ -112,11 +114,17 @@ def surface_field(occupancy, grid: Grid, distance) -> np.ndarray:
     """
     occ = np.asarray(occupancy, bool)
     v = grid.voxel_size
-    field = np.where(occ, v, -v).astype(np.float32)
-    edge = _boundary(occ) | (occ & ~np.pad(np.ones(np.maximum(np.array(occ.shape) - 2, 0), bool), 1))
-    idx = np.argwhere(edge)
-    if len(idx):
+    field = np.where(occ, np.float32(v), np.float32(-v))
+    edge = _boundary(occ)
+    for axis in range(3):  # occupied voxels on the grid's faces border the empty padding
+        for end in (0, -1):
+            face = [slice(None)] * 3
+            face[axis] = end
+            edge[tuple(face)] |= occ[tuple(face)]
+    flat = np.flatnonzero(edge)
+    if len(flat):
+        idx = np.stack(np.unravel_index(flat, occ.shape), axis=1)
         d = distance(grid.centers(idx))
-        inside = occ[edge]
-        field[edge] = np.where(inside, np.clip(d, 1e-3 * v, v), np.clip(d, -v, -1e-3 * v))
+        inside = occ.ravel()[flat]
+        field.ravel()[flat] = np.where(inside, np.clip(d, 1e-3 * v, v), np.clip(d, -v, -1e-3 * v))
     return field

@@ -43,3 +43,41 @@ def ideal_view(camera: Camera, mask, outside_value: bool = True) -> tuple[Camera
     out = cv2.remap(mask.astype(np.uint8), mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
                     borderValue=2)
     return pinhole, np.where(out == 2, outside_value, out > 0)
+
+
+def project_points(camera: Camera, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, 3) world -> (u (N,), v (N,), z (N,)): pixels and depth, like ``camera.project_with_depth``
+    (the same numbers to rounding), a few times faster for a camera without distortion
+    (:func:`project_columns`). Points at or behind the camera (z <= 1e-12) get NaN pixels."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    if camera.has_distortion:
+        uv, z = camera.project_with_depth(p)
+        return uv[:, 0], uv[:, 1], z
+    return project_columns(camera, np.ascontiguousarray(p.T))
+
+
+def project_columns(camera: Camera, xyz) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(3, N) world coordinates as rows (x, y, z) -> (u, v, z) as :func:`project_points`.
+
+    For a camera without distortion: u z, v z and z are the rows of the projection matrix
+    K [R | t] applied to the points, as three multiply-adds per row on contiguous arrays (faster
+    than an (N, 3) x (3, 3) product). Give a distorted camera to :func:`project_points` instead.
+    """
+    x, y, z = np.asarray(xyz, float)
+    if camera.has_distortion:
+        return project_points(camera, np.stack([x, y, z], axis=1))
+    P = camera.K @ np.c_[camera.R, camera.t]
+    rows = []
+    for a, b, c, d in P:
+        r = x * a
+        r += y * b
+        r += z * c
+        r += d
+        rows.append(r)
+    hu, hv, depth = rows
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / depth
+    inv[~(depth > 1e-12)] = np.nan
+    hu *= inv
+    hv *= inv
+    return hu, hv, depth

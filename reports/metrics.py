@@ -1,4 +1,4 @@
-"""Mask and soft-map metrics: RMSE, IoU, Dice (pure numpy, shared by every package).
+"""Mask and soft-map metrics: RMSE, IoU, Dice, root errors (pure numpy; the one copy of each).
 
 Conventions:
 - A *prediction* is a soft map in [0, 1] (or a bool mask); a *reference* is a bool mask
@@ -6,7 +6,16 @@ Conventions:
   batch, and every function returns one value per batch item (a float for a single map).
 - IoU and Dice threshold the prediction first (``pred >= threshold``). The paper's
   "95% / 99%" variants are thresholds 0.95 and 0.99.
-- Two empty masks agree perfectly: IoU = Dice = 1.
+- Empty masks: when both masks are empty (within ``where``, if given) IoU and Dice are
+  undefined and are NaN. A metric over nothing is not a perfect score: JSON writers
+  write it as null, and means skip it (``np.nanmean``, :func:`summarize`,
+  :func:`binned_mean`).
+- ``axes``: the axes one value is taken over, by default the last two (H, W); ``None``
+  takes all of them, e.g. for (nx, ny, nz) voxel occupancies.
+- Root errors (:func:`root_errors`): the g error is the distance between the estimated
+  and the true floor contact points measured in the floor plane (the component of
+  g - g_true orthogonal to the floor's up), in cm, key ``g_err_cm``; the h error is
+  100 |h - h_true| / h_true, in %, key ``h_err_pct``.
 """
 
 from __future__ import annotations
@@ -16,13 +25,13 @@ import numpy as np
 PAPER_THRESHOLDS = (0.5, 0.95, 0.99)
 
 
-def _pair(pred, ref):
+def _pair(pred, ref, axes=(-2, -1)):
     p = np.asarray(pred)
     r = np.asarray(ref)
     if p.shape != r.shape:
         raise ValueError(f"prediction shape {p.shape} differs from reference shape {r.shape}")
-    if p.ndim < 2:
-        raise ValueError(f"masks need at least two axes (H, W), got shape {p.shape}")
+    if axes is not None and p.ndim < len(axes):
+        raise ValueError(f"masks need at least {len(axes)} axes, got shape {p.shape}")
     return p, r
 
 
@@ -43,32 +52,58 @@ def rmse(pred, ref) -> float | np.ndarray:
     return _scalar(np.sqrt(np.mean(d * d, axis=(-2, -1))))
 
 
-def _counts(pred, ref, threshold):
-    p, r = _pair(pred, ref)
+def _counts(pred, ref, threshold, where, axes):
+    p, r = _pair(pred, ref, axes)
     pb = binarize(p, threshold)
     rb = r != 0
-    inter = np.sum(pb & rb, axis=(-2, -1), dtype=np.int64)
-    sp = np.sum(pb, axis=(-2, -1), dtype=np.int64)
-    sr = np.sum(rb, axis=(-2, -1), dtype=np.int64)
+    if where is not None:
+        w = np.asarray(where, bool)
+        pb, rb = pb & w, rb & w
+    inter = np.sum(pb & rb, axis=axes, dtype=np.int64)
+    sp = np.sum(pb, axis=axes, dtype=np.int64)
+    sr = np.sum(rb, axis=axes, dtype=np.int64)
     return inter, sp, sr
 
 
-def iou(pred, ref, threshold: float = 0.5) -> float | np.ndarray:
-    """Intersection over union of ``pred >= threshold`` and ``ref`` (per map, 1 if both are empty)."""
-    inter, sp, sr = _counts(pred, ref, threshold)
+def iou(pred, ref, threshold: float = 0.5, where=None, axes=(-2, -1)) -> float | np.ndarray:
+    """Intersection over union of ``pred >= threshold`` and ``ref``, one value per map.
+
+    ``pred``, ``ref``: (..., H, W) (any shape with ``axes``); ``where``: a bool mask
+    broadcastable to them, the only pixels counted. NaN where both are empty.
+    """
+    inter, sp, sr = _counts(pred, ref, threshold, where, axes)
     union = sp + sr - inter
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(union > 0, inter / np.maximum(union, 1), 1.0)
+        out = np.where(union > 0, inter / np.maximum(union, 1), np.nan)
     return _scalar(out)
 
 
-def dice(pred, ref, threshold: float = 0.5) -> float | np.ndarray:
-    """Dice coefficient 2|P∩R| / (|P| + |R|) of ``pred >= threshold`` and ``ref`` (1 if both are empty)."""
-    inter, sp, sr = _counts(pred, ref, threshold)
+def dice(pred, ref, threshold: float = 0.5, where=None, axes=(-2, -1)) -> float | np.ndarray:
+    """Dice coefficient 2|P∩R| / (|P| + |R|) of ``pred >= threshold`` and ``ref``, one value per map.
+
+    Arguments as for :func:`iou`; NaN where both are empty.
+    """
+    inter, sp, sr = _counts(pred, ref, threshold, where, axes)
     total = sp + sr
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(total > 0, 2 * inter / np.maximum(total, 1), 1.0)
+        out = np.where(total > 0, 2 * inter / np.maximum(total, 1), np.nan)
     return _scalar(out)
+
+
+def root_errors(g, h, g_true, h_true, up=(0.0, 0.0, 1.0)) -> dict[str, float | np.ndarray]:
+    """``{"g_err_cm", "h_err_pct"}`` of an estimated root against the truth (module docstring).
+
+    ``g``, ``g_true``: (..., 3) world floor contact points (metres); ``h``, ``h_true``: (...)
+    metres; ``up``: (3,) world, the floor's normal. One value per leading index.
+    """
+    n = np.asarray(up, float)
+    n = n / np.linalg.norm(n)
+    d = np.asarray(g, float) - np.asarray(g_true, float)
+    along = d @ n
+    g_err = 100 * np.linalg.norm(d - along[..., None] * n, axis=-1)
+    h_true = np.asarray(h_true, float)
+    h_err = 100 * np.abs(np.asarray(h, float) - h_true) / h_true
+    return {"g_err_cm": _scalar(g_err), "h_err_pct": _scalar(h_err)}
 
 
 def mask_scores(pred, ref, thresholds=PAPER_THRESHOLDS) -> dict[str, float | np.ndarray]:
@@ -78,6 +113,16 @@ def mask_scores(pred, ref, thresholds=PAPER_THRESHOLDS) -> dict[str, float | np.
         out[f"iou@{t:g}"] = iou(pred, ref, t)
         out[f"dice@{t:g}"] = dice(pred, ref, t)
     return out
+
+
+def defined_mean(values) -> float:
+    """The mean of the defined (finite) values of ``values`` (any shape); NaN when none is.
+
+    The mean of per-map IoUs or Dices: undefined scores (two empty masks) are skipped.
+    """
+    v = np.asarray(values, np.float64)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else float("nan")
 
 
 def summarize(values) -> dict[str, float]:

@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 import types
 import typing
 from dataclasses import MISSING, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
+
+from calib.errors import InputError
 
 
 def arg(help: str, default: Any = MISSING, *, positional: bool = False, short: str | None = None,
@@ -79,3 +82,11 @@ def config_from_namespace(config_cls: type, ns: argparse.Namespace):
     """The config dataclass filled from parsed arguments."""
     names = {f.name for f in dataclasses.fields(config_cls)}
     return config_cls(**{k: v for k, v in vars(ns).items() if k in names})
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'640x480' -> (640, 480): an image size WxH given on the command line; one-line InputError otherwise."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m:
+        raise InputError(f"--size: expected WxH such as 640x480, got {text!r}")
+    return int(m.group(1)), int(m.group(2))

@@ -4,21 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from reports.metrics import iou
+
 
 def flicker(masks) -> np.ndarray:
     """(T, H, W) bool masks -> (T - 1,) float: 1 - IoU(P_t, P_{t-1}) for t = 1..T-1.
 
-    Two empty consecutive masks count as identical (flicker 0).
+    Two empty consecutive masks have no IoU (:mod:`reports.metrics`), so their flicker is NaN.
     """
     m = np.asarray(masks, bool)
     if m.ndim != 3:
         raise ValueError(f"flicker needs (T, H, W) masks, got shape {m.shape}")
-    a, b = m[1:], m[:-1]
-    inter = np.logical_and(a, b).sum(axis=(1, 2))
-    union = np.logical_or(a, b).sum(axis=(1, 2))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        iou = np.where(union > 0, inter / np.maximum(union, 1), 1.0)
-    return 1.0 - iou
+    return 1.0 - np.asarray(iou(m[1:], m[:-1]), float).reshape(-1)
 
 
 def excess_flicker(pred, ref) -> np.ndarray:

@@ -1,11 +1,10 @@
-"""Canonicalisation from one camera (DESIGN.md, "The canonical representation").
+"""Canonicalisation from one camera (docs/design.md, "The canonical planes are virtual cameras").
 
 - :func:`estimate_subject`: a mask and its camera -> floor contact point g and height h
   (feet ray with the floor; head ray with the vertical through g).
 - :func:`canonical_mask`: the mask resampled on the canonical segmentation plane
   (through the camera, distortion included).
 - :func:`mask_from_canonical`: the inverse warp, canonical texture -> camera image.
-- :func:`shadow_quad`: the canonical shadow as a world-space textured quad (a gobo).
 
 Conventions for cameras and pixels: :mod:`calib.camera`.
 """
@@ -160,24 +159,3 @@ def mask_from_canonical(texture, camera: Camera, frame: CanonicalFrame) -> np.nd
     mx, my = tex_uv[:, 0].reshape(h, w), tex_uv[:, 1].reshape(h, w)
     tex = np.asarray(texture, np.float32)
     return cv2.remap(tex, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
-
-
-def shadow_quad(frame: CanonicalFrame, light, distance: float | None = None) -> dict:
-    """The canonical shadow as a world quad that casts it from ``light`` (3,) world (a gobo).
-
-    ``distance`` from the light along its view axis defaults to just in front of the
-    whole subject (|O - L| minus half the texture side, at least 5% of |O - L|), so the
-    contact shadow at the feet is kept.
-
-    Returns ``{"corners": (4, 3) world (top-left, top-right, bottom-right, bottom-left
-    in texture order), "uv": (4, 2) texture coordinates in [0, 1] with v down,
-    "distance": metres from the light, "side": metres}``.
-    """
-    L = np.asarray(light, float)
-    dist_o = float(np.linalg.norm(frame.center - L))
-    if distance is None:
-        distance = max(dist_o - 0.5 * frame.side, 0.05 * dist_o)
-    corners = frame.gobo_corners(L, distance)
-    uv = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    return {"corners": corners, "uv": uv, "distance": float(distance),
-            "side": frame.side * distance / dist_o}

@@ -1,4 +1,4 @@
-"""The illumination channel (paper App. B; DESIGN.md).
+"""The illumination channel (paper App. B; docs/design.md).
 
 An equirectangular N x N map of the directions seen from the body centre O:
 column = longitude measured from the camera's azimuth (the camera is at longitude 0,

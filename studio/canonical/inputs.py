@@ -24,7 +24,7 @@ def to_occupancy(y) -> np.ndarray:
 
 
 def batch_inputs(split, idx, variant: str = "light", flip=None, prior: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Entries ``idx`` of a :class:`studio.synth.dataset.Split` -> ((B, C, N, N) inputs, (B, 1, N, N) targets).
+    """Entries ``idx`` of a :class:`studio.canonical.data.Split` -> ((B, C, N, N) inputs, (B, 1, N, N) targets).
 
     ``flip`` (B,) bool mirrors entries left-right (mask, shadow and light longitude
     together, which is a valid scene mirror). ``prior`` appends the split's ``prior``

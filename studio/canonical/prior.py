@@ -13,12 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from studio.canonical.baseline_inflate import THICKNESS
+from studio.canonical.data import Split, inflated_split
 
 
-def entry_priors(split, idx, pad: float, thickness: float = THICKNESS) -> np.ndarray:
-    """(K, N, N) bool baseline (b) shadows of entries ``idx`` of a :class:`studio.synth.dataset.Split`."""
-    from studio.canonical.evaluate import inflated_split
-
+def entry_priors(split: Split, idx, pad: float, thickness: float = THICKNESS) -> np.ndarray:
+    """(K, N, N) bool baseline (b) shadows of entries ``idx`` (K,) of ``split``."""
     return inflated_split(split, idx, pad, thickness) > 0.5
 
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from calib.errors import InputError
 from studio.canonical.checkpoint import read_checkpoint, save_checkpoint
+from studio.canonical.data import concat_splits, dataset_config, load_split
 from studio.canonical.model import ModelConfig, build_model
 
 
@@ -99,8 +100,6 @@ def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str,
 
 def _load_train(data_roots, cfg: ModelConfig, s: TrainSettings):
     """(split, train indices, validation indices) of the train splits of ``data_roots``, combined."""
-    from studio.synth.dataset import concat_splits, dataset_config, load_split
-
     splits = []
     for root in data_roots:
         split = load_split(root, "train")
@@ -227,8 +226,6 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
 
 def _common_config(data_roots) -> list[dict]:
     """The datasets' configs; one-line error unless they share the canonical frame (N, pad)."""
-    from studio.synth.dataset import dataset_config
-
     cfgs = [dataset_config(r) for r in data_roots]
     for r, c in zip(data_roots[1:], cfgs[1:]):
         if (c["n"], c["pad"]) != (cfgs[0]["n"], cfgs[0]["pad"]):

@@ -27,7 +27,7 @@ def run(cfg: BenchCnnConfig) -> None:
 
     from calib.errors import InputError
     from calib.fileio import check_writable, write_json_atomic
-    from studio.canonical.bench import bench_chart, default_models, run_bench
+    from studio.bench.cnn import bench_chart, default_models, run_bench
     from studio.console import info
 
     check_writable(cfg.out, cfg.force)

@@ -30,7 +30,7 @@ def run(cfg: EvalConfig) -> None:
     import torch
 
     from calib.fileio import check_writable, write_json_atomic, write_text_atomic
-    from studio.canonical.evaluate import evaluate, example_grid, markdown_table, theta_chart
+    from studio.bench.eval_split import evaluate, example_grid, markdown_table, theta_chart
     from studio.console import info
 
     torch.set_num_threads(max(1, cfg.threads))
@@ -44,9 +44,9 @@ def run(cfg: EvalConfig) -> None:
                                          cfg.device)
     table = markdown_table(result)
     subj = result["subject"]
-    table += (f"\nSubject from one camera: g error {subj['g_error_cm']['mean']:.1f} ± "
-              f"{subj['g_error_cm']['std']:.1f} cm, |h error| {subj['h_abs_error_percent']['mean']:.1f} ± "
-              f"{subj['h_abs_error_percent']['std']:.1f} %.\n")
+    table += (f"\nSubject from one camera: g error {subj['g_err_cm']['mean']:.1f} ± "
+              f"{subj['g_err_cm']['std']:.1f} cm, |h error| {subj['h_err_pct']['mean']:.1f} ± "
+              f"{subj['h_err_pct']['std']:.1f} %.\n")
     write_json_atomic(paths["json"], result)
     write_text_atomic(paths["md"], f"# Canonical shadows, split {cfg.split!r} of {cfg.data}\n\n{table}")
     theta_chart(result, paths["chart"])
@@ -57,8 +57,7 @@ def run(cfg: EvalConfig) -> None:
 
 def run_sequence(cfg: EvalConfig) -> None:
     from calib.fileio import check_writable, write_json_atomic, write_text_atomic
-    from studio.canonical.evaluate import METHODS
-    from studio.canonical.sequence_eval import evaluate_sequence, example_grid, theta_chart
+    from studio.bench.eval_sequence import METHODS, evaluate_sequence, example_grid, theta_chart
     from studio.console import info
 
     js, md = cfg.out / "eval_sequence.json", cfg.out / "eval_sequence.md"
@@ -74,8 +73,8 @@ def run_sequence(cfg: EvalConfig) -> None:
     for m in METHODS:
         lines.append(f"| {m} | {s[m + '_iou']['mean']:.3f} ± {s[m + '_iou']['std']:.3f} | "
                      f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
-    g, h = r["subject"]["g_error_cm"], r["subject"]["h_abs_error_percent"]
-    by_cam = ", ".join(f"{c} {v['mean']:.1f}" for c, v in r["subject"]["g_error_cm_by_camera"].items())
+    g, h = r["subject"]["g_err_cm"], r["subject"]["h_err_pct"]
+    by_cam = ", ".join(f"{c} {v['mean']:.1f}" for c, v in r["subject"]["g_err_cm_by_camera"].items())
     lines += ["", f"Subject from one camera: g error {g['mean']:.1f} ± {g['std']:.1f} cm (by camera: {by_cam}), "
               f"|h error| {h['mean']:.1f} ± {h['std']:.1f} %."]
     lines += ["", "`theta_iou.png`: IoU against the camera-light angle. `examples.png`: the middle frame, one row "

@@ -6,7 +6,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from calib.errors import InputError
 from studio.cliargs import Command, arg
 
 
@@ -16,10 +15,15 @@ class ProcessConfig:
     cameras: Path | None = arg("calib.json (default: SEQ_DIR/calib.json)", default=None)
     out: Path | None = arg("output folder (default: SEQ_DIR/../<name>_studio)", default=None)
     camera: str | None = arg("the monocular camera (default: the first with RGB frames)", default=None)
-    lights: list[float] | None = arg("point lights x y z [x y z ...] in metres, world "
-                                     "(default: one key light beside the camera)", default=None)
+    hull_cameras: list[str] | None = arg("the hull's cameras: names, or all-but-mono (default: all)", default=None)
+    lights: list[str] | None = arg("point lights: x y z [x y z ...] in the calibration's frame and unit, "
+                                   "or a lights.json (default: one key light beside the camera)", default=None)
+    units: Literal["m", "dm", "cm", "mm"] | None = arg("the calibration's length unit "
+                                                       "(default: calib.json's 'units', else m)", default=None)
     checkpoint: Path | None = arg("CNN checkpoint (default: the shipped weights)", default=None)
-    resolution: int = arg("voxel grid R (R^3-equivalent) for the hull", default=128)
+    resolution: int = arg("voxel grid R (R^3-equivalent) for the hull; 0 derives it from the outputs", default=128)
+    outside: Literal["keep", "carve"] = arg("hull voxels outside a camera's image: keep (that camera "
+                                            "cannot tell) or carve", default="keep")
     frames: list[int] | None = arg("only these frame indices (default: all)", default=None)
     render: bool = arg("render the Cycles comparison (none / hull / canonical)", default=True)
     preset: Literal["tiny", "preview", "final"] = arg("render quality preset", default="preview")
@@ -28,25 +32,20 @@ class ProcessConfig:
     force: bool = arg("overwrite an existing output folder", default=False)
 
 
-def _lights(values):
-    import numpy as np
-
-    if not values:
-        return None
-    if len(values) % 3:
-        raise InputError(f"--lights: needs x y z triples, got {len(values)} numbers")
-    return np.asarray(values, float).reshape(-1, 3)
-
-
 def run_process_command(cfg: ProcessConfig) -> None:
+    from studio.pipeline.hull_stage import HullConfig
+    from studio.pipeline.lights import parse_lights
     from studio.pipeline.process import ProcessOptions, run_process
+    from studio.pipeline.scene import SceneRequest
 
     seq = Path(cfg.seq_dir)
     out = cfg.out or seq.resolve().parent / f"{seq.resolve().name}_studio"
-    run_process(ProcessOptions(seq_dir=seq, out=Path(out), cameras=cfg.cameras, camera=cfg.camera,
-                               lights=_lights(cfg.lights), checkpoint=cfg.checkpoint,
-                               resolution=cfg.resolution, frames=cfg.frames, render=cfg.render,
-                               preset=cfg.preset, width=cfg.width, samples=cfg.samples, force=cfg.force))
+    request = SceneRequest(seq_dir=seq, cameras=cfg.cameras, camera=cfg.camera, hull_cameras=cfg.hull_cameras,
+                           lights=parse_lights(cfg.lights), frames=cfg.frames, units=cfg.units, outside=cfg.outside)
+    run_process(ProcessOptions(scene=request, out=Path(out), hull=HullConfig(resolution=cfg.resolution,
+                                                                             outside=cfg.outside),
+                               checkpoint=cfg.checkpoint, render=cfg.render, preset=cfg.preset,
+                               width=cfg.width, samples=cfg.samples, force=cfg.force))
 
 
 @dataclass
@@ -62,16 +61,21 @@ class DemoConfig:
 
 def run_demo(cfg: DemoConfig) -> None:
     from calib.fileio import check_writable
-    from studio.commands.synth import SynthSequenceConfig, run_sequence as run_synth_sequence
+    from studio.cliargs import parse_size
     from studio.console import info
     from studio.pipeline.process import ProcessOptions, run_process
+    from studio.pipeline.scene import SceneRequest
+    from studio.synth.characters import make_character
+    from studio.synth.ring import RingSpec
+    from studio.synth.sequence import SequenceSpec, write_sequence
 
     out = check_writable(cfg.out, cfg.force)
     seq = out / "sequence"
+    spec = SequenceSpec(frames=cfg.frames, ring=RingSpec(n=cfg.cameras, image_size=parse_size(cfg.size)))
     info(f"demo: synthesising {cfg.frames} frames of {cfg.character} seen by {cfg.cameras} cameras")
-    run_synth_sequence(SynthSequenceConfig(out=seq, character=cfg.character, frames=cfg.frames,
-                                           cameras=cfg.cameras, size=cfg.size, force=cfg.force))
-    run_process(ProcessOptions(seq_dir=seq, out=out / "process", preset=cfg.preset, force=cfg.force))
+    write_sequence(seq, make_character(cfg.character), spec, force=cfg.force)
+    run_process(ProcessOptions(scene=SceneRequest(seq_dir=seq), out=out / "process", preset=cfg.preset,
+                               force=cfg.force))
     info(f"demo: renders in {out / 'process' / 'render'}, scores in {out / 'process' / 'scores.json'}")
 
 

@@ -1,4 +1,9 @@
-"""``studio render ...``: Cycles renders of a sequence's shadows (none / hull / canonical / temporal)."""
+"""``studio render ...``: Cycles renders of a sequence's shadows (none / hull / canonical / temporal).
+
+``render sequence`` is a thin adapter: it builds the scene as ``studio process`` does, reads
+the shadows given as folders (:mod:`studio.pipeline.stage_files`) and hands them to
+:mod:`studio.pipeline.render_stage`.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional
 
-from calib.errors import InputError
 from studio.cliargs import Command, arg
 
 
@@ -15,12 +19,14 @@ class RenderSequenceConfig:
     seq_dir: Path = arg("sequence folder", positional=True)
     out: Path = arg("output folder", short="o")
     cameras: Optional[Path] = arg("calib.json (default: SEQ_DIR/calib.json)", default=None)
-    light: Optional[list[float]] = arg("one light position X Y Z (world, metres)", default=None)
-    lights: Optional[Path] = arg("lights.json with several lights (see studio.render.lights)", default=None)
-    radius: float = arg("light radius in metres for --light (0 = hard shadows)", default=0.0)
-    kind: Literal["point", "area"] = arg("light kind for --light", default="point")
-    camera: Optional[str] = arg("render camera (default: the first)", default=None)
-    canonical: Optional[str] = arg("canonical shadow folder, or 'truth'", default=None)
+    lights: Optional[list[str]] = arg("lights: x y z [x y z ...] in the calibration's frame and unit, "
+                                      "or a lights.json (see studio.render.lights)", default=None)
+    radius: float = arg("light radius for x y z lights, in the calibration's unit (0 = hard shadows)", default=0.0)
+    kind: Literal["point", "area"] = arg("light kind for x y z lights", default="point")
+    units: Optional[Literal["m", "dm", "cm", "mm"]] = arg("the calibration's length unit "
+                                                          "(default: calib.json's 'units', else m)", default=None)
+    camera: Optional[str] = arg("render camera (default: the first with RGB frames)", default=None)
+    canonical: Optional[str] = arg("canonical shadow folder (studio process's cnn/), or 'truth'", default=None)
     temporal: Optional[str] = arg("smoothed canonical shadow folder", default=None)
     hull: Optional[str] = arg("hull mesh folder (000000.ply ...), or 'truth'", default=None)
     variants: list[str] = arg("variants to render", default_factory=lambda: ["none", "hull", "canonical"])
@@ -38,55 +44,60 @@ class RenderSequenceConfig:
     force: bool = arg("overwrite existing outputs", default=False)
 
 
-def lights_from(cfg) -> list:
-    from studio.render.lights import LightSpec, load_lights
-
-    if (cfg.light is None) == (cfg.lights is None):
-        raise InputError("render: give exactly one of --light X Y Z or --lights lights.json")
-    if cfg.lights is not None:
-        return load_lights(cfg.lights)
-    if len(cfg.light) != 3:
-        raise InputError(f"--light: expected X Y Z, got {len(cfg.light)} numbers")
-    return [LightSpec(position=tuple(cfg.light), name="key", kind=cfg.kind, radius=cfg.radius)]
-
-
 def run_sequence(cfg: RenderSequenceConfig) -> None:
+    from calib.errors import InputError
+    from calib.fileio import check_writable
     from studio.console import info
+    from studio.pipeline.lights import parse_lights
+    from studio.pipeline.render_stage import RenderConfig, run_render_stage
+    from studio.pipeline.scene import SceneRequest, build_scene
     from studio.render.presets import quality
-    from studio.render.render_sequence import RenderJob, run_job
 
-    job = RenderJob(seq_dir=cfg.seq_dir, out=cfg.out, lights=lights_from(cfg), calib=cfg.cameras,
-                    quality=quality(cfg.preset, cfg.width, cfg.samples, cfg.denoise), camera=cfg.camera,
-                    canonical=cfg.canonical, temporal=cfg.temporal, hull=cfg.hull, variants=cfg.variants,
-                    scene_json=cfg.scene, multi_light=cfg.multi_light, frames=cfg.frames,
-                    texture_size=cfg.texture_size, masks=cfg.masks, force=cfg.force)
-    summary = run_job(job)
+    lights = parse_lights(cfg.lights, cfg.radius, cfg.kind)
+    if not lights:
+        raise InputError("render: give --lights x y z or --lights lights.json")
+    check_writable(cfg.out / "render.json", cfg.force)
+    render = RenderConfig(quality(cfg.preset, cfg.width, cfg.samples, cfg.denoise), variants=cfg.variants,
+                          scene_json=cfg.scene, multi_light=cfg.multi_light, masks=cfg.masks,
+                          texture_size=cfg.texture_size)
+    scene = build_scene(SceneRequest(seq_dir=cfg.seq_dir, cameras=cfg.cameras, camera=cfg.camera, lights=lights,
+                                     frames=cfg.frames, units=cfg.units))
+    shadows = _shadows(cfg, scene, render)
+    summary = run_render_stage(scene, render, shadows, cfg.out)
     for v, s in summary["mean_render_seconds"].items():
         info(f"  {v}: {s:.2f} s per frame")
     if cfg.blend is not None:
-        _export(cfg, job, summary)
+        _export(cfg, scene, render, shadows)
 
 
-def _export(cfg, job, summary) -> None:
+def _shadows(cfg, scene, render) -> dict:
+    """frame -> FrameShadows read from the folders (or truth) that the variants need."""
+    from calib.errors import InputError
+    from studio.pipeline.render_stage import FrameShadows
+    from studio.pipeline.stage_files import CanonicalFolder, read_hull
+
+    for v in ("canonical", "temporal", "hull"):
+        if v in render.variants and getattr(cfg, v) is None:
+            raise InputError(f"render: variant {v!r} needs --{v} (a folder, or 'truth')")
+    sources = {v: CanonicalFolder(getattr(cfg, v), scene, render.texture_size)
+               for v in ("canonical", "temporal") if v in render.variants}
+    out = {}
+    for f in scene.frames:
+        hull = read_hull(cfg.hull, scene, f) if "hull" in render.variants else None
+        out[f] = FrameShadows(hull, {v: (src.frame(f), src.textures(f)) for v, src in sources.items()})
+    return out
+
+
+def _export(cfg, scene, render, shadows) -> None:
+    from studio.pipeline.render_stage import build_shadow_scene
     from studio.render.export import ExportFrame, export_blend
-    from studio.render.layout import load_layout, default_layout
-    from studio.render.render_sequence import TextureSource, load_hull
-    from studio.render.scene import ShadowScene
-    from studio.sequence.loader import open_sequence
 
-    seq = open_sequence(job.seq_dir, job.calib)
-    camera = job.quality.render_camera(seq.camera(summary["camera"]))
-    src = TextureSource(job.canonical or "truth", seq, job.lights, job.texture_size)
-    frames = [r["frame"] for r in summary["frames"]]
+    frames = sorted(shadows)
     exp = []
     for f in frames:
-        fr = src.frame(f)
-        exp.append(ExportFrame(f, fr, src.textures(f, fr), load_hull(job.hull, seq, f) if job.hull else None))
-    layout = default_layout(exp[0].frame.g, exp[0].frame.h, job.lights[0].L, camera.center)
-    if job.scene_json:
-        layout = load_layout(job.scene_json, layout)
-    ss = ShadowScene(camera, layout, job.lights, samples=job.quality.samples, denoise=job.quality.denoise,
-                     texture_size=job.texture_size, multi_light=job.multi_light)
+        frame, tex = next(iter(shadows[f].gobos.values()), (None, {}))
+        exp.append(ExportFrame(f, frame, tex, shadows[f].hull))
+    ss = build_shadow_scene(scene, render, shadows[frames[0]])
     export_blend(cfg.blend, ss, exp, force=cfg.force)
 
 
@@ -98,7 +109,7 @@ class RenderDemoConfig:
 
 
 def run_demo(cfg: RenderDemoConfig) -> None:
-    from studio.render.demo import run_demo as demo
+    from studio.bench.render_demo import run_demo as demo
 
     demo(cfg.out, cfg.width, cfg.samples)
 

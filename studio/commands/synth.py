@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, Optional
 
 from calib.errors import InputError
-from studio.cliargs import Command, arg
+from studio.cliargs import Command, arg, parse_size
 
 
 @dataclass
@@ -34,14 +33,6 @@ class SynthSequenceConfig:
                                                default="staggered")
     check: bool = arg("afterwards, re-project the truth meshes and report the masks' IoU", default=False)
     force: bool = arg("replace an existing sequence at OUT", default=False)
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """'640x480' -> (640, 480); a one-line InputError otherwise."""
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
-    if not m:
-        raise InputError(f"--size: expected WxH such as 640x480, got {text!r}")
-    return int(m.group(1)), int(m.group(2))
 
 
 def _range(values: list[float], name: str) -> tuple[float, float]:

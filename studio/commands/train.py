@@ -45,7 +45,7 @@ def run(cfg: TrainConfig) -> None:
     from calib.fileio import check_writable
     from studio.canonical.model import ModelConfig
     from studio.canonical.train import TrainSettings, train
-    from studio.synth.dataset import load_split
+    from studio.canonical.data import load_split
 
     if not cfg.resume:
         check_writable(cfg.out, cfg.force)

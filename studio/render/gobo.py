@@ -2,7 +2,7 @@
 
 The quad faces the light and holds the canonical shadow texture (255 = occluder). It is
 hidden from every ray but shadow rays, so it is invisible to the camera and only
-blocks light. Its size follows similar triangles (DESIGN.md,
+blocks light. Its size follows similar triangles (docs/design.md,
 :meth:`calib.virtual.CanonicalFrame.gobo_corners`), so any distance from the light
 casts the same hard shadow; it sits in front of the whole subject so that contact
 shadows at the feet survive.

@@ -1,6 +1,6 @@
 """Light descriptions (numpy/JSON) and their Blender light objects.
 
-A light is a point in the world (the L of DESIGN.md) with a radius: 0 gives hard
+A light is a point in the world (the L of docs/design.md) with a radius: 0 gives hard
 shadows; a radius > 0 makes a sphere light (``kind="point"``) or a disc facing the
 subject (``kind="area"``) whose soft shadows go through the same gobo. ``lights.json``::
 

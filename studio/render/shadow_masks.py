@@ -142,12 +142,3 @@ def lit_mask(hits: ReceiverHits, light, recvs: list[Receiver]) -> np.ndarray:
     lit = facing.copy()
     lit[facing] = ~_occluded(pts[facing] + EPS * n[facing], light, [(r.vertices, r.faces) for r in recvs])
     return lit.reshape(hits.rid.shape)
-
-
-def iou(a, b, where=None) -> float:
-    """Intersection over union of two bool masks (same shape), within ``where`` if given; 1 if both empty."""
-    a, b = np.asarray(a, bool), np.asarray(b, bool)
-    if where is not None:
-        a, b = a & where, b & where
-    union = np.count_nonzero(a | b)
-    return 1.0 if union == 0 else np.count_nonzero(a & b) / union

@@ -86,6 +86,15 @@ class Sequence:
         return Sequence(self.root, self.rig.subset(keep), self.calib_path,
                         {n: self._sources[n] for n in keep}, self.frames, self.meta, self.truth, self._state)
 
+    def aligned(self, to_world) -> "Sequence":
+        """The same sequence with its cameras (and truth) mapped by ``to_world``, a
+        :class:`calib.similarity.Similarity` from the calibration's frame to the internal world."""
+        rig = Rig({n: to_world.camera(c) for n, c in self.rig.cameras.items()},
+                  None if self.rig.floor is None else to_world.plane(self.rig.floor),
+                  to_world.directions(self.rig.up), "m")
+        truth = None if self.truth is None else self.truth.aligned(to_world)
+        return Sequence(self.root, rig, self.calib_path, self._sources, self.frames, self.meta, truth, self._state)
+
     def has_images(self, name: str) -> bool:
         return self._source(name).images is not None
 

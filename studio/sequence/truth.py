@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
+from recon.mesh import read_ply
 from studio.sequence.metadata import read_json
 
 FOLDER = "truth"
@@ -23,14 +24,18 @@ FOLDER = "truth"
 class Truth:
     """Per-frame truth of a synthetic sequence.
 
+    Lengths and points are in the calibration's own frame, or, with ``to_world``, mapped
+    by that :class:`calib.similarity.Similarity` (see :meth:`aligned`).
+
     Attributes:
         folder: the ``truth/`` folder.
         frames: the frame indices that subject.json describes, sorted.
         character, motion: as subject.json names them (None if absent).
     """
 
-    def __init__(self, folder: Path):
+    def __init__(self, folder: Path, to_world=None):
         self.folder = Path(folder)
+        self.to_world = to_world
         path = self.folder / "subject.json"
         if not path.is_file():
             raise InputError(f"{path}: missing (a truth/ folder needs subject.json)")
@@ -40,6 +45,13 @@ class Truth:
         self.character = data.get("character")
         self.motion = data.get("motion")
 
+    def aligned(self, to_world) -> "Truth":
+        """The same truth with every point and length mapped by ``to_world`` (a Similarity)."""
+        out = object.__new__(Truth)
+        out.__dict__.update(self.__dict__)
+        out.to_world = to_world
+        return out
+
     def _entry(self, frame: int) -> tuple[np.ndarray, float]:
         try:
             return self._subject[frame]
@@ -48,11 +60,13 @@ class Truth:
 
     def g(self, frame: int) -> np.ndarray:
         """(3,) float, world: the subject's floor contact point in ``frame``."""
-        return self._entry(frame)[0].copy()
+        g = self._entry(frame)[0].copy()
+        return g if self.to_world is None else self.to_world.points(g)
 
     def h(self, frame: int) -> float:
         """The subject's height in ``frame`` (metres)."""
-        return self._entry(frame)[1]
+        h = self._entry(frame)[1]
+        return h if self.to_world is None else self.to_world.length(h)
 
     def mesh_path(self, frame: int) -> Path:
         return self.folder / "meshes" / f"{frame:06d}.ply"
@@ -62,18 +76,12 @@ class Truth:
 
     def mesh(self, frame: int) -> tuple[np.ndarray, np.ndarray]:
         """The posed true mesh of ``frame``: (V, 3) float vertices, world; (F, 3) int faces."""
-        import trimesh
-
         path = self.mesh_path(frame)
         if not path.is_file():
             raise InputError(f"{path}: no true mesh for frame {frame}")
-        try:
-            mesh = trimesh.load(path, force="mesh", process=False)
-        except Exception as e:  # trimesh raises many types on bad files
-            raise InputError(f"{path}: corrupt or unreadable mesh ({e})") from None
-        if len(mesh.faces) == 0:
-            raise InputError(f"{path}: the mesh has no triangles")
-        return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
+        mesh = read_ply(path)
+        v = mesh.vertices
+        return (v if self.to_world is None else self.to_world.points(v)), mesh.faces
 
     def __repr__(self) -> str:
         return f"Truth({self.folder}, {len(self.frames)} frames, {self.character!r}, {self.motion!r})"

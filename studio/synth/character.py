@@ -1,7 +1,7 @@
 """The interface every animated character offers to the sequence and dataset writers.
 
 A character is a fixed triangle mesh (the drawn surface) whose vertices move per
-frame. World frame and units follow DESIGN.md (metres, Z up); the body stands on
+frame. World frame and units follow docs/design.md (metres, Z up); the body stands on
 z = 0 at its rest pose.
 """
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """Check that a synthetic sequence is self-consistent: truth meshes re-project onto its masks.
 
-For every camera and frame, reload calib.json and the truth PLY (with trimesh, not the
-writer's code), project the mesh with ``cv2.projectPoints`` (not :class:`calib.camera.Camera`),
-fill its triangles and compare with the written mask PNG by IoU.
+For every camera and frame, reload calib.json and the truth PLY (:func:`recon.mesh.read_ply`,
+which reads with trimesh, not with the writer's code), project the mesh with
+``cv2.projectPoints`` (not :class:`calib.camera.Camera`), fill its triangles and compare
+with the written mask PNG by IoU.
 """
 
 from __future__ import annotations
@@ -12,6 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
+from calib.io import load_calib
+from recon.mesh import read_ply
+from recon.raster import rasterize_triangles
+from reports.metrics import iou
 
 
 def _project_cv2(vertices, cam) -> np.ndarray:
@@ -23,19 +28,10 @@ def _project_cv2(vertices, cam) -> np.ndarray:
     return uv.reshape(-1, 2)
 
 
-def mask_iou(a, b) -> float:
-    """IoU of two (H, W) bool masks (1.0 when both are empty)."""
-    union = np.logical_or(a, b).sum()
-    return 1.0 if union == 0 else float(np.logical_and(a, b).sum() / union)
-
-
 def reprojection_iou(seq_dir) -> dict[str, np.ndarray]:
-    """Camera name -> (F,) float IoU per frame between the projected truth mesh and the mask."""
+    """Camera name -> (F,) float IoU per frame between the projected truth mesh and the mask
+    (NaN where both are empty, :mod:`reports.metrics`)."""
     import cv2
-    import trimesh
-
-    from calib.io import load_calib
-    from recon.raster import rasterize_triangles
 
     seq_dir = Path(seq_dir)
     rig = load_calib(seq_dir / "calib.json")
@@ -44,7 +40,7 @@ def reprojection_iou(seq_dir) -> dict[str, np.ndarray]:
         raise InputError(f"{seq_dir}: no truth/meshes/*.ply (not a synthetic sequence?)")
     ious = {name: np.zeros(len(meshes)) for name in rig.names}
     for k, ply in enumerate(meshes):
-        mesh = trimesh.load(ply, process=False)
+        mesh = read_ply(ply)
         for name, cam in rig.cameras.items():
             png = seq_dir / name / "masks" / f"{ply.stem}.png"
             mask = cv2.imread(str(png), cv2.IMREAD_GRAYSCALE)
@@ -53,5 +49,5 @@ def reprojection_iou(seq_dir) -> dict[str, np.ndarray]:
             in_front = cam.to_cam(mesh.vertices)[:, 2] > 1e-3
             faces = mesh.faces[np.all(in_front[mesh.faces], axis=1)]
             projected = rasterize_triangles(_project_cv2(mesh.vertices, cam)[faces], cam.image_size)
-            ious[name][k] = mask_iou(projected, mask > 0)
+            ious[name][k] = iou(projected, mask > 0)
     return ious

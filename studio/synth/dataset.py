@@ -7,19 +7,8 @@ canonical mask or shadow is cut off dropped. g and h come from the image mask (a
 run time, :func:`studio.canonical.canonicalize.estimate_subject`) and the target is
 the true mesh's canonical shadow on *that* frame.
 
-Layout of OUT::
-
-    OUT/dataset.json          config, bodies and motions per split, counts
-    OUT/train/shard_00000.npz ...   OUT/test/shard_00000.npz ...
-
-A shard holds K entries; masks are packed bits (``np.packbits`` along the last axis):
-``canon`` (K, N, N/8), ``shadow`` (K, N, N/8), ``illum`` (K, N, N/8) (the "light"
-channel), ``image`` (K, H, ceil(W/8)); and per entry ``light`` (3,), ``K`` (3, 3),
-``R`` (3, 3), ``t`` (3,), ``dist`` (5,), ``g``/``g_true`` (3,), ``h``/``h_true``,
-``longitude``, ``theta``, ``light_elevation``, ``camera_elevation``,
-``light_distance``, ``camera_distance``, ``body``, ``motion`` (indices into the
-split's lists in dataset.json), ``variant`` (0, or the seed of the body's reshaped
-proportions) and ``frame``. Shard i of a split is generated from
+The dataset's layout on disk, and its loading, are :mod:`studio.canonical.data`.
+Shard i of a split is generated from
 its own seed (SeedSequence(seed, split, i)), so shards are reproducible one by one
 and an interrupted run resumes at the first missing shard.
 """
@@ -28,7 +17,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Protocol
 
@@ -40,10 +29,10 @@ from calib.fileio import atomic_path, write_json_atomic
 from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from recon.raster import rasterize_silhouette
+from studio.canonical.data import DATASET_VERSION, SPLIT_CODES, pack_entries, shard_path
+from studio.canonical.light_sampling import appc_lights
 from studio.synth.sequence import subject_truth
 
-DATASET_VERSION = 1
-SPLIT_CODES = {"train": 0, "test": 1}
 
 
 class PosedCharacter(Protocol):
@@ -132,18 +121,13 @@ class DatasetConfig:
 
 
 # ----- one entry ---------------------------------------------------------------------
-def _ring_point(rng, center, radius, height, azimuth):
-    r = rng.uniform(*radius)
-    return np.array([center[0] + r * np.cos(azimuth), center[1] + r * np.sin(azimuth), rng.uniform(*height)])
-
-
 def sample_camera(rng, verts, hip, cfg: DatasetConfig, azimuth: float) -> Camera:
     """A camera on the App. C ring at ``azimuth`` looking at the hip, zoomed so the body fits.
 
     ``verts`` (V, 3) world; the field of view is chosen so the projected body spans
     1/margin of the image, with random radial distortion on a fraction of cameras.
     """
-    C = _ring_point(rng, hip, cfg.radius, cfg.height, azimuth)
+    C = appc_lights(rng, hip, azimuth=azimuth, radius=cfg.radius, height=cfg.height)[0]  # the lights' ring
     target = hip + rng.normal(0, 0.05, 3)
     w, h = cfg.image_size
     probe = Camera.look_at(C, target, K=[[1, 0, 0], [0, 1, 0], [0, 0, 1]], image_size=(w, h))
@@ -212,7 +196,7 @@ def _character_entries(rng, char, cfg: DatasetConfig, thetas) -> list[dict]:
                 az_c = rng.uniform(0, 2 * np.pi)
                 camera = sample_camera(rng, verts, hip, cfg, az_c)
                 az_l = az_c + np.radians(theta) * rng.choice([-1.0, 1.0])
-                light = _ring_point(rng, hip, cfg.radius, cfg.height, az_l)
+                light = appc_lights(rng, hip, azimuth=az_l, radius=cfg.radius, height=cfg.height)[0]
                 entry = make_entry(verts, faces, camera, light, cfg, truth)
                 if entry is not None:
                     entry["frame"] = frame
@@ -251,20 +235,6 @@ def generate_shard(source: CharacterSource, cfg: DatasetConfig, split: str, inde
     return pack_entries(entries[:size])
 
 
-def pack_entries(entries: list[dict]) -> dict[str, np.ndarray]:
-    """A list of entry dicts -> shard arrays (masks as packed bits)."""
-    out = {}
-    for key in entries[0]:
-        arr = np.stack([np.asarray(e[key]) for e in entries])
-        out[key] = np.packbits(arr, axis=-1) if arr.dtype == bool else arr
-    out["image_width"] = np.array(entries[0]["image"].shape[1])
-    return out
-
-
-def unpack_masks(packed, width: int) -> np.ndarray:
-    """(..., H, ceil(W/8)) packed bits -> (..., H, W) bool."""
-    return np.unpackbits(packed, axis=-1, count=width).astype(bool)
-
 
 # ----- the whole dataset --------------------------------------------------------------------
 def split_ids(ids: list[str], chosen: tuple[str, ...], every: int) -> tuple[list[str], list[str]]:
@@ -280,15 +250,12 @@ def split_ids(ids: list[str], chosen: tuple[str, ...], every: int) -> tuple[list
     return train, test
 
 
-def _shard_path(out: Path, split: str, index: int) -> Path:
-    return out / split / f"shard_{index:05d}.npz"
-
 
 def _write_shard(out: Path, source, cfg: DatasetConfig, desc: dict, split: str, index: int, size: int) -> int:
     """Generate and atomically write one shard (``source`` None: MakeHuman, for worker processes)."""
     d = desc["splits"][split]
     arrays = generate_shard(source or MakeHumanSource(), cfg, split, index, d["bodies"], d["motions"], size)
-    with atomic_path(_shard_path(out, split, index), force=True) as tmp:
+    with atomic_path(shard_path(out, split, index), force=True) as tmp:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, **arrays)
     return size
@@ -319,7 +286,7 @@ def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: 
     t0, made = time.perf_counter(), 0
     jobs = [(s, i, min(cfg.shard_size, d["n"] - i * cfg.shard_size))
             for s, d in desc["splits"].items() for i in range(-(-d["n"] // cfg.shard_size))]
-    todo = [(s, i, k) for s, i, k in jobs if force or not _shard_path(out, s, i).exists()]
+    todo = [(s, i, k) for s, i, k in jobs if force or not shard_path(out, s, i).exists()]
     if workers > 1 and len(todo) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
@@ -335,99 +302,3 @@ def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: 
         info(f"generated {made} entries in {dt:.1f} s ({made / dt:.1f} entries/s)")
     desc["entries_per_s"] = made / dt if made else None
     return desc
-
-
-@dataclass
-class Split:
-    """One split of a dataset, held in memory as packed bits (about 6 KB per entry at N = 128)."""
-
-    root: Path
-    name: str
-    arrays: dict[str, np.ndarray] = field(default_factory=dict)
-    bodies: list[str] = field(default_factory=list)
-    motions: list[str] = field(default_factory=list)
-    n: int = 128
-
-    def __len__(self) -> int:
-        return len(self.arrays["shard"])
-
-    def masks(self, key: str, idx) -> np.ndarray:
-        """(K, N, N) bool ``canon`` / ``shadow`` / ``illum`` masks of entries ``idx``."""
-        return unpack_masks(self.arrays[key][idx], self.n)
-
-
-def dataset_config(root) -> dict:
-    """The sampling config stored in ``root/dataset.json`` (one-line error if it is not a dataset)."""
-    meta = Path(root) / "dataset.json"
-    if not meta.is_file():
-        raise InputError(f"{root}: not a dataset (no dataset.json)")
-    return json.loads(meta.read_text())["config"]
-
-
-def load_split(root, split: str, keys: tuple[str, ...] | None = None) -> Split:
-    """Read every shard of ``split`` under ``root`` (``keys`` limits which arrays are kept).
-
-    ``arrays["shard"]`` (K,) gives each entry's shard index.
-    """
-    root = Path(root)
-    meta = root / "dataset.json"
-    if not meta.is_file():
-        raise InputError(f"{root}: not a dataset (no dataset.json)")
-    desc = json.loads(meta.read_text())
-    if split not in desc["splits"]:
-        raise InputError(f"{meta}: no split {split!r} (has {sorted(desc['splits'])})")
-    shards = sorted((root / split).glob("shard_*.npz"))
-    if not shards:
-        raise InputError(f"{root / split}: no shards")
-    parts: dict[str, list] = {}
-    for p in shards:
-        try:
-            with np.load(p) as z:
-                for k in z.files:
-                    if keys is None or k in keys:
-                        parts.setdefault(k, []).append(z[k])
-                parts.setdefault("shard", []).append(np.full(len(z["theta"]), int(p.stem.split("_")[1])))
-        except (OSError, ValueError) as e:
-            raise InputError(f"{p}: unreadable shard ({e})") from None
-    arrays = {k: (np.concatenate(v) if v[0].ndim else v[0]) for k, v in parts.items()}
-    if "variant" not in arrays and (keys is None or "variant" in keys):  # made before reshaping existed
-        arrays["variant"] = np.zeros(len(arrays["shard"]), np.int64)
-    d = desc["splits"][split]
-    return Split(root, split, arrays, d["bodies"], d["motions"], int(desc["config"]["n"]))
-
-
-def concat_splits(splits: list[Split]) -> Split:
-    """Several datasets' splits (same N) as one, e.g. natural and reshaped bodies together.
-
-    Shard indices are offset so they stay distinct (validation holds out whole shards of
-    each); ``body`` / ``motion`` indices are remapped onto the union of the splits' lists.
-    """
-    if len(splits) == 1:
-        return splits[0]
-    first = splits[0]
-    bodies = sorted({b for s in splits for b in s.bodies})
-    motions = sorted({m for s in splits for m in s.motions})
-    parts: dict[str, list] = {}
-    offset = 0
-    for s in splits:
-        if s.n != first.n:
-            raise InputError(f"{s.root}: dataset is N = {s.n} but {first.root} is N = {first.n}")
-        a = dict(s.arrays)
-        a["shard"] = a["shard"] + offset
-        offset = int(a["shard"].max()) + 1
-        a["body"] = np.searchsorted(bodies, np.asarray(s.bodies)[a["body"]])
-        a["motion"] = np.searchsorted(motions, np.asarray(s.motions)[a["motion"]])
-        for k, v in a.items():
-            parts.setdefault(k, []).append(v)
-    arrays = {}
-    for k, v in parts.items():
-        if v[0].ndim == 0:
-            if any(x != v[0] for x in v):
-                raise InputError(f"datasets {[str(s.root) for s in splits]} differ in {k!r}; they cannot be combined")
-            arrays[k] = v[0]
-        elif any(x.shape[1:] != v[0].shape[1:] for x in v) or len(v) != len(splits):
-            raise InputError(f"datasets {[str(s.root) for s in splits]} differ in {k!r} (image size or fields); "
-                             "they cannot be combined")
-        else:
-            arrays[k] = np.concatenate(v)
-    return Split(first.root, first.name, arrays, bodies, motions, first.n)

@@ -31,7 +31,9 @@ from calib.errors import InputError
 from calib.fileio import check_writable, write_image_atomic, write_json_atomic
 from calib.io import Rig, save_calib
 from calib.plane import Plane
+from recon.mesh import Mesh, write_ply
 from recon.subject import CONTACT_TOL, mesh_root
+from studio.synth.characters import make_character
 from studio.synth.ring import RingSpec, ring_rig
 
 FRAMING_FRAMES = 64  # frames sampled to frame the cameras on the subject
@@ -97,6 +99,20 @@ def framing_points(character, frames: int) -> np.ndarray:
     return np.concatenate([character.vertices(int(i) % character.n_frames) for i in idx])
 
 
+def synthesize_sequence(out, character: str = "CesiumMan", motion: str | None = None, frames: int = 30,
+                        cameras: int = 8, image_size: tuple[int, int] = (640, 480), seed: int = 0,
+                        layout: str = "staggered", rgb_cameras: tuple[str, ...] = ("cam00",), samples: int = 8,
+                        force: bool = False) -> dict:
+    """Write the named ``character`` (:func:`studio.synth.characters.make_character`: CesiumMan,
+    RobotExpressive, makehuman:<body>, a .glb) playing ``motion`` to ``out``, filmed by a ring of
+    ``cameras`` (:class:`~studio.synth.ring.RingSpec` defaults otherwise); :func:`write_sequence`'s summary.
+    """
+    ring = RingSpec(n=cameras, image_size=tuple(image_size), layout=layout)
+    spec = SequenceSpec(frames=frames, ring=ring, seed=seed, rgb_cameras=tuple(rgb_cameras), samples=samples)
+    check_writable(out, force)  # fail before the slow set-up
+    return write_sequence(out, make_character(character, motion), spec, force=force)
+
+
 def write_sequence(out, character, spec: SequenceSpec = SequenceSpec(), force: bool = False) -> dict:
     """Write ``character`` filmed as ``spec`` says to the sequence folder ``out``.
 
@@ -144,7 +160,6 @@ def _write_all(root: Path, character, spec: SequenceSpec) -> dict:
 def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings: dict) -> list[dict]:
     from recon.raster import rasterize_silhouette
     from studio.console import progress, warn
-    from studio.synth.ply import write_ply_atomic
 
     floor = rig.floor_or_default()
     subjects = []
@@ -164,7 +179,7 @@ def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings:
                 write_image_atomic(root / name / "images" / frame_name(i), rgb)
             timings["rgb"] += time.perf_counter() - t
         t = time.perf_counter()
-        write_ply_atomic(root / "truth" / "meshes" / frame_name(i, ".ply"), verts, character.faces)
+        write_ply(root / "truth" / "meshes" / frame_name(i, ".ply"), Mesh(verts, character.faces))
         g, h = subject_truth(verts, character.faces, floor)
         subjects.append({"frame": i, "g": [round(float(x), 6) for x in g], "h": round(h, 6)})
         timings["truth"] += time.perf_counter() - t

@@ -1,4 +1,6 @@
-"""Carving against analytic shapes: volume, re-projection, outside-image policy, distortion, open3d."""
+"""Carving against analytic shapes: volume, re-projection, outside-image policy, distortion.
+
+(Agreement with open3d: tests/studio/test_bench_open3d_reference.py.)"""
 
 import numpy as np
 import pytest
@@ -9,11 +11,8 @@ from recon.carve import carve
 from recon.grid import Grid
 from recon.mesh import hull_mesh
 from recon.raster import rasterize_silhouette
-from recon.shapes import capsule_person, ring_cameras, sphere, sphere_cameras
-
-
-def iou(a, b):
-    return (a & b).sum() / (a | b).sum()
+from reports.metrics import iou
+from tests.recon.shapes import capsule_person, ring_cameras, sphere, sphere_cameras
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +81,7 @@ def test_distorted_cameras(person):
     masks = [rasterize_silhouette(v, f, c) for c in dcams]
     grid = Grid.from_box(*frustum_bounds(dcams, masks), 64)
     ref = carve(cams, [rasterize_silhouette(v, f, c) for c in cams], grid)
-    assert iou(carve(dcams, masks, grid).occupancy, ref.occupancy) > 0.95
+    assert iou(carve(dcams, masks, grid).occupancy, ref.occupancy, axes=None) > 0.95
 
 
 def test_floor_clips_the_hull(person):
@@ -93,16 +92,6 @@ def test_floor_clips_the_hull(person):
     hull = carve(cams, masks, grid, floor=Plane.floor())
     assert hull.points()[:, 2].min() >= 0
     assert hull.n_voxels > 0.9 * carve(cams, masks, grid).n_voxels
-
-
-def test_corner_sampling_agrees_with_open3d(person):
-    from recon.reference import occupancy_iou, open3d_carve
-
-    v, f, cams, masks = person
-    grid = Grid.from_box(*frustum_bounds(cams, masks), 48)
-    ours = carve(cams, masks, grid, sample="corners").occupancy
-    assert occupancy_iou(ours, open3d_carve(cams, masks, grid)) >= 0.98
-    assert np.all(ours >= carve(cams, masks, grid).occupancy)  # conservative: contains the centre hull
 
 
 def _dense_corner_rule(cams, masks, grid, keep):

@@ -5,6 +5,7 @@ import numpy as np
 from recon.frame import HullOptions, carve_frame
 from recon.mesh import hull_mesh
 from recon.raster import rasterize_silhouette
+from reports.metrics import iou
 
 
 def dino_silhouette(path):
@@ -29,4 +30,4 @@ def test_dino_hull_reprojects_in_every_good_view(shared_assets):
     mesh = hull_mesh(hull.occupancy, hull.grid)
     for cam, m in zip(cams, masks):
         r = rasterize_silhouette(mesh.vertices, mesh.faces, cam)
-        assert (r & m).sum() / (r | m).sum() >= 0.95, cam.name
+        assert iou(r, m) >= 0.95, cam.name

@@ -9,7 +9,7 @@ from calib.plane import Plane
 from recon.diagnose import mask_coverage
 from recon.frame import HullOptions, reconstruct_frame
 from recon.raster import rasterize_silhouette
-from recon.shapes import capsule_person, ring_cameras
+from tests.recon.shapes import capsule_person, ring_cameras
 
 OPTS = HullOptions(resolution=48, smooth=5)
 
@@ -55,7 +55,7 @@ def test_coverage_is_high_for_consistent_cameras(scene):
 
 
 def test_a_part_floating_free_of_the_body_is_kept(scene):
-    from recon.shapes import sphere
+    from tests.recon.shapes import sphere
 
     v, f, cams, _ = scene
     hand = np.array([0.1, 0.75, 1.0])  # a fist 0.25 m beside the arm's end, like RobotExpressive's hands

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from recon.grid import Grid
-from recon.mesh import hull_mesh, largest_component, marching_cubes, read_ply, write_ply
+from recon.mesh import hull_mesh, largest_component, marching_cubes, ply_bytes, read_ply, write_ply
 
 
 @pytest.fixture
@@ -35,3 +35,23 @@ def test_smoothing_keeps_volume_and_decimation_meets_budget(ball, tmp_path):
     assert m.volume() == pytest.approx(4 / 3 * np.pi * 0.4 ** 3, rel=0.03)
     back = read_ply(write_ply(tmp_path / "m.ply", m))
     assert np.allclose(back.vertices, m.vertices) and np.array_equal(back.faces, m.faces)
+
+
+def test_ply_bytes_round_trip_through_trimesh(tmp_path):
+    import trimesh
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    f = np.array([[0, 1, 2], [0, 1, 3], [1, 2, 3], [0, 2, 3]])
+    (tmp_path / "t.ply").write_bytes(ply_bytes(v, f))
+    mesh = trimesh.load(tmp_path / "t.ply", process=False)
+    np.testing.assert_allclose(mesh.vertices, v)
+    np.testing.assert_array_equal(mesh.faces, f)
+
+
+def test_read_ply_names_a_bad_file(tmp_path):
+    from calib.errors import InputError
+
+    bad = tmp_path / "bad.ply"
+    bad.write_text("garbage")
+    with pytest.raises(InputError, match=f"{bad}: "):
+        read_ply(bad)

@@ -6,7 +6,7 @@ from calib.plane import Plane
 from recon.grid import Grid
 from recon.pointtest import HullTest
 from recon.raster import rasterize_silhouette
-from recon.shapes import ring_cameras, sphere
+from tests.recon.shapes import ring_cameras, sphere
 
 
 def test_sphere_edge_is_found_within_a_fraction_of_a_pixel():

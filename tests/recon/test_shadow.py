@@ -7,7 +7,7 @@ from calib.camera import Camera
 from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from recon.shadow import canonical_shadow, floor_shadow, project_to_floor
-from recon.shapes import sphere
+from tests.recon.shapes import sphere
 
 
 @pytest.mark.parametrize("light", [[3.0, 1.0, 2.5], [-2.0, -2.5, 0.9], [0.5, 4.0, 4.0]])

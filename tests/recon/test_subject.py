@@ -5,7 +5,7 @@ import pytest
 
 from calib.plane import Plane
 from recon.resolution import choose_resolution
-from recon.shapes import capsule_person, ring_cameras
+from tests.recon.shapes import capsule_person, ring_cameras
 from recon.subject import contact_point, estimate_floor, mesh_root, ring_up, subject_root
 
 

@@ -8,7 +8,7 @@ from recon.carve import carve
 from recon.grid import Grid
 from recon.mesh import marching_cubes
 from recon.raster import rasterize_silhouette
-from recon.shapes import sphere, sphere_cameras
+from tests.recon.shapes import sphere, sphere_cameras
 from recon.surface import SilhouetteDistance, surface_field
 
 R = 0.5

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from reports.metrics import binned_mean, dice, iou, mask_scores, rmse, summarize
+from reports.metrics import binned_mean, dice, iou, mask_scores, rmse, root_errors, summarize
 
 
 def _squares():
@@ -27,12 +27,34 @@ def test_thresholds_apply_to_soft_predictions():
     assert set(scores) == {"rmse", "iou@0.5", "dice@0.5", "iou@0.95", "dice@0.95", "iou@0.99", "dice@0.99"}
 
 
-def test_empty_masks_agree_and_batches_give_one_value_each():
+def test_two_empty_masks_have_no_score_and_batches_give_one_value_each():
     a, b = _squares()
     empty = np.zeros((10, 10), bool)
-    assert iou(empty, empty) == 1.0 and dice(empty, empty) == 1.0
-    out = iou(np.stack([a, a]), np.stack([a, b]))
-    np.testing.assert_allclose(out, [1.0, 8 / 24])
+    assert np.isnan(iou(empty, empty)) and np.isnan(dice(empty, empty))
+    assert iou(empty, a) == 0.0 and dice(a, empty) == 0.0  # one empty mask is a plain miss
+    out = iou(np.stack([a, a, empty]), np.stack([a, b, empty]))
+    np.testing.assert_allclose(out, [1.0, 8 / 24, np.nan])
+    assert summarize(out)["n"] == 2 and summarize(out)["mean"] == pytest.approx((1 + 8 / 24) / 2)
+
+
+def test_where_counts_only_its_pixels_and_axes_none_gives_one_value():
+    a, b = _squares()
+    top = np.zeros((10, 10), bool)
+    top[:3] = True  # rows 0-2: a has 12 px there, b has 4 (row 2), all shared
+    assert iou(a, b, where=top) == pytest.approx(4 / 12)
+    assert np.isnan(iou(a, b, where=np.zeros_like(top)))
+    vol_a, vol_b = np.stack([a, a]), np.stack([a, b])  # (2, 10, 10) voxels: one value over all axes
+    assert iou(vol_a, vol_b, axes=None) == pytest.approx((16 + 8) / (16 + 24))
+
+
+def test_root_errors_measure_g_in_the_floor_plane():
+    up = np.array([0.0, 0.6, 0.8])  # a tilted floor
+    along, across = 0.5 * up, np.array([0.03, 0.0, 0.0])  # 50 cm off the floor is no g error
+    e = root_errors(along + across, 1.5, np.zeros(3), 1.6, up)
+    assert e["g_err_cm"] == pytest.approx(3.0) and e["h_err_pct"] == pytest.approx(100 * 0.1 / 1.6)
+    batch = root_errors(np.zeros((4, 3)), np.full(4, 2.0), np.tile(across, (4, 1)), np.full(4, 2.0))
+    np.testing.assert_allclose(batch["g_err_cm"], 3.0)
+    np.testing.assert_allclose(batch["h_err_pct"], 0.0)
 
 
 def test_rmse_on_unit_range():

@@ -5,8 +5,7 @@ from calib.camera import Camera
 from calib.errors import InputError
 from calib.virtual import CanonicalFrame
 from recon.raster import rasterize_silhouette
-from studio.canonical.canonicalize import (canonical_mask, estimate_subject, mask_from_canonical,
-                                           shadow_quad)
+from studio.canonical.canonicalize import canonical_mask, estimate_subject, mask_from_canonical
 from tests.studio.standin import StandInPerson
 
 
@@ -66,16 +65,6 @@ def test_canonical_mask_is_independent_of_zoom():
         frames.append(canonical_mask(m, c, CanonicalFrame([0, 0, 0], 1.75, n=64)) >= 0.5)
     inter = (frames[0] & frames[1]).sum()
     assert inter / (frames[0] | frames[1]).sum() > 0.9
-
-
-def test_shadow_quad_lies_between_light_and_subject():
-    frame = CanonicalFrame([0, 0, 0], 1.7, n=64)
-    light = np.array([3.0, 1.0, 3.0])
-    q = shadow_quad(frame, light)
-    d_o = np.linalg.norm(frame.center - light)
-    assert q["distance"] < d_o - 0.5 * frame.side + 1e-9
-    assert q["corners"].shape == (4, 3)
-    assert np.linalg.norm(q["corners"][0] - q["corners"][1]) == pytest.approx(q["side"])
 
 
 def test_empty_mask_and_size_mismatch_are_input_errors():

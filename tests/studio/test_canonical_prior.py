@@ -2,7 +2,8 @@ import numpy as np
 
 from studio.canonical.baseline_inflate import THICKNESS
 from studio.canonical.prior import attach_priors, entry_priors
-from studio.synth.dataset import DatasetConfig, generate_dataset, load_split
+from studio.canonical.data import load_split
+from studio.synth.dataset import DatasetConfig, generate_dataset
 from tests.studio.standin import StandInSource
 
 

@@ -6,7 +6,8 @@ torch = pytest.importorskip("torch")
 from studio.canonical.checkpoint import load_model  # noqa: E402
 from studio.canonical.model import ModelConfig, build_model  # noqa: E402
 from studio.canonical.train import TrainSettings, evaluate_loss, last_path, split_validation, train  # noqa: E402
-from studio.synth.dataset import DatasetConfig, generate_dataset, load_split  # noqa: E402
+from studio.canonical.data import load_split  # noqa: E402
+from studio.synth.dataset import DatasetConfig, generate_dataset  # noqa: E402
 from tests.studio.standin import StandInSource  # noqa: E402
 
 MODEL = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from calib.errors import InputError
+from studio.pipeline.hull_stage import HullConfig
 from studio.pipeline.process import ProcessOptions, run_process
+from studio.pipeline.scene import SceneRequest
 from studio.synth.sequence import SequenceSpec, write_sequence
 
 
@@ -32,8 +34,9 @@ def tiny_checkpoint(tmp_path_factory):
 
 def test_process_scores_and_renders(tiny_sequence, tiny_checkpoint, tmp_path):
     out = tmp_path / "out"
-    summary = run_process(ProcessOptions(seq_dir=tiny_sequence, out=out, checkpoint=tiny_checkpoint,
-                                         resolution=48, preset="tiny", samples=2))
+    summary = run_process(ProcessOptions(scene=SceneRequest(seq_dir=tiny_sequence), out=out,
+                                         checkpoint=tiny_checkpoint, hull=HullConfig(resolution=48),
+                                         preset="tiny", samples=2))
     rows = summary["frames"]
     assert [r["frame"] for r in rows] == [0, 1]
     # the hull is a good baseline even at this size; an untrained CNN is scored, not trusted
@@ -52,7 +55,7 @@ def test_process_refuses_to_overwrite(tiny_sequence, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     with pytest.raises(InputError, match="already exists"):
-        run_process(ProcessOptions(seq_dir=tiny_sequence, out=out, render=False))
+        run_process(ProcessOptions(scene=SceneRequest(seq_dir=tiny_sequence), out=out, render=False))
 
 
 def test_default_light_is_beside_the_camera():

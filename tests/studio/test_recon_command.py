@@ -9,7 +9,7 @@ import pytest
 from calib.io import Rig, save_calib
 from calib.plane import Plane
 from recon.raster import rasterize_silhouette
-from recon.shapes import capsule_person, ring_cameras
+from tests.recon.shapes import capsule_person, ring_cameras
 from studio.cli import main
 
 
@@ -38,7 +38,7 @@ def test_recon_writes_meshes_subject_and_shadows(tmp_path):
     assert r0["h"] == pytest.approx(1.75, rel=0.04)
     assert abs(r0["g"][0]) < 0.06 and abs(r0["g"][1]) < 0.06
     assert (out / "meshes" / "000001.ply").is_file()
-    shadow = cv2.imread(str(out / "shadows" / "light00" / "000000.png"), cv2.IMREAD_GRAYSCALE)
+    shadow = cv2.imread(str(out / "shadows" / "key" / "000000.png"), cv2.IMREAD_GRAYSCALE)
     assert shadow.shape == (128, 128) and set(np.unique(shadow)) == {0, 255}
 
 

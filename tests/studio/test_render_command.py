@@ -9,7 +9,7 @@ from calib.camera import Camera
 from calib.fileio import write_image_atomic, write_json_atomic
 from calib.io import Rig, save_calib
 from recon.raster import rasterize_silhouette
-from studio.render import standins
+from studio.bench import standins
 
 pytestmark = pytest.mark.slow
 
@@ -38,7 +38,7 @@ def test_render_sequence_cli(tmp_path):
     seq = tmp_path / "seq"
     _sequence(seq)
     out = tmp_path / "out"
-    rc = main(["render", "sequence", str(seq), "-o", str(out), "--light", "-1.5", "-1.2", "3.5",
+    rc = main(["render", "sequence", str(seq), "-o", str(out), "--lights", "-1.5", "-1.2", "3.5",
                "--canonical", "truth", "--hull", "truth", "--preset", "tiny", "--texture-size", "128",
                "--blend", str(tmp_path / "shot.blend")])
     assert rc == 0
@@ -67,4 +67,4 @@ def test_render_sequence_needs_a_light(tmp_path, capsys):
     seq = tmp_path / "seq"
     _sequence(seq, frames=1)
     assert main(["render", "sequence", str(seq), "-o", str(tmp_path / "o")]) == 1
-    assert "exactly one of --light" in capsys.readouterr().err
+    assert "give --lights" in capsys.readouterr().err

@@ -5,7 +5,8 @@ import pytest
 
 from calib.camera import Camera
 from calib.virtual import CanonicalFrame
-from studio.render import standins
+from recon.shadow import canonical_shadow
+from studio.bench import standins
 from studio.render.layout import default_layout
 from studio.render.lights import LightSpec
 
@@ -25,7 +26,7 @@ def test_blend_export_round_trip(tmp_path):
         g = np.array([0.2 * i, 0.0, 0.0])
         fr = CanonicalFrame(g, 1.75, n=32)
         v, f = standins.sphere_subject(g, 1.75, 12, 6)
-        frames.append(ExportFrame(i, fr, {"key": standins.canonical_shadow(v, f, fr, light.L)}, (v, f)))
+        frames.append(ExportFrame(i, fr, {"key": canonical_shadow(v, f, fr, light.L).astype(np.uint8) * 255}, (v, f)))
     ss = ShadowScene(cam, default_layout(np.zeros(3), 1.75, light.L, cam.center), [light], samples=1)
     out = export_blend(tmp_path / "shot.blend", ss, frames)
     assert (tmp_path / "shot_textures" / "key" / "000002.png").is_file()

@@ -6,7 +6,9 @@ import pytest
 from calib.camera import Camera
 from calib.virtual import CanonicalFrame
 from recon.raster import rasterize_silhouette
-from studio.render import shadow_masks as sm, standins
+from recon.shadow import canonical_shadow
+from studio.bench import standins
+from studio.render import shadow_masks as sm
 from studio.render.gobo import QUAD, gobo_distance, gobo_matrix
 from studio.render.layout import FLOOR_ID, default_layout, receivers
 from studio.render.lights import LightSpec
@@ -25,7 +27,7 @@ def _scene(lights, camera=CAM, samples=4, multi_light="superpose"):
     layout = default_layout(G, H, lights[0].L, camera.center)
     frame = CanonicalFrame(G, H, n=128)
     v, f = standins.standing_figure(G, H, facing_deg=-60)
-    tex = {s.name: standins.canonical_shadow(v, f, frame, s.L) for s in lights}
+    tex = {s.name: canonical_shadow(v, f, frame, s.L) for s in lights}
     ss = ShadowScene(camera, layout, lights, samples=samples, denoise=False, multi_light=multi_light)
     ss.set_frame(frame, tex, (v, f))
     return ss, layout, frame, (v, f), tex

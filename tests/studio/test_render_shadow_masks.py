@@ -5,7 +5,10 @@ import pytest
 
 from calib.camera import Camera
 from calib.virtual import CanonicalFrame
-from studio.render import contact, shadow_masks as sm, standins
+from recon.shadow import canonical_shadow
+from reports.metrics import iou
+from studio.bench import standins
+from studio.render import contact, shadow_masks as sm
 from studio.render.gobo import gobo_distance
 from studio.render.layout import FLOOR_ID, BUNNY_ID, BunnyPlacement, Layout, Wall, receivers
 
@@ -28,7 +31,7 @@ def sphere_masks():
     recv = receivers(sphere_layout())
     frame = CanonicalFrame(G, H, n=128)
     v, f = standins.sphere_subject(G, H)
-    tex = standins.canonical_shadow(v, f, frame, LIGHT)
+    tex = canonical_shadow(v, f, frame, LIGHT)
     hits = sm.cast_receivers(cam, recv)
     lit = sm.lit_mask(hits, LIGHT, recv)
     pts = hits.points.reshape(-1, 3)
@@ -43,7 +46,7 @@ def test_sphere_gobo_and_mesh_shadows_agree(sphere_masks, rid):
     where = lit & (hits.rid == rid)
     # the shadow's edge crosses this receiver: some lit pixels are shadowed, some are not
     assert 0 < np.count_nonzero(mesh & where) < np.count_nonzero(where)
-    assert sm.iou(mesh, gobo, where) >= 0.97
+    assert iou(mesh, gobo, where=where) >= 0.97
 
 
 def test_receivers_hit_and_lit(sphere_masks):
@@ -66,14 +69,14 @@ def test_contact_shadow_reaches_the_feet(light):
     g = np.array([0.3, -0.2, 0.0])
     frame = CanonicalFrame(g, H, n=256)
     v, f = standins.standing_figure(g, H, facing_deg=30)
-    tex = standins.canonical_shadow(v, f, frame, L)
+    tex = canonical_shadow(v, f, frame, L)
     ring = contact.floor_ring(v, f, reach=0.02)
     assert len(ring) > 1000
     true = sm.mesh_shadow(ring, L, v, f)
     assert true.mean() > 0.1  # the ring is partly in the mesh's own shadow
     gobo = sm.gobo_shadow(ring, L, frame, tex, gobo_distance(frame, L))
     assert contact.contact_coverage(true, gobo) >= 0.85
-    assert sm.iou(true, gobo) >= 0.8
+    assert iou(true, gobo, axes=None) >= 0.8  # (P,) ring points
 
 
 def test_bilinear_samples_pixel_centres_and_is_zero_outside():

@@ -6,7 +6,6 @@ import pytest
 
 from calib.io import load_calib
 from calib.plane import Plane
-from studio.synth.ply import ply_bytes
 from studio.synth.sequence import subject_truth
 
 TINY = ["--cameras", "2", "--frames", "3", "--size", "64x48", "--samples", "2"]
@@ -112,17 +111,6 @@ def test_subject_truth_of_a_box():
     g, h = subject_truth(np.asarray(box.vertices), np.asarray(box.faces), Plane.floor())
     np.testing.assert_allclose(g, [1.2, 0.0, 0.0], atol=0.002)
     assert h == pytest.approx(1.8)
-
-
-def test_ply_bytes_round_trip_through_trimesh(tmp_path):
-    import trimesh
-
-    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
-    f = np.array([[0, 1, 2], [0, 1, 3], [1, 2, 3], [0, 2, 3]])
-    (tmp_path / "t.ply").write_bytes(ply_bytes(v, f))
-    mesh = trimesh.load(tmp_path / "t.ply", process=False)
-    np.testing.assert_allclose(mesh.vertices, v)
-    np.testing.assert_array_equal(mesh.faces, f)
 
 
 def test_distorted_cameras_reproject_and_render_without_black_corners(tmp_path):

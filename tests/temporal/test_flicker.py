@@ -28,6 +28,8 @@ def test_true_motion_is_not_counted_as_excess():
     assert excess_flicker(jitter, moving).max() > 0.3
 
 
-def test_empty_frames_do_not_divide_by_zero():
+def test_an_empty_pair_has_no_flicker_value():
     masks = np.zeros((3, 8, 8), bool)
-    assert np.all(flicker(masks) == 0)
+    masks[2, 2:4, 2:4] = True
+    out = flicker(masks)  # frames 0-1 both empty: NaN, not 0; frames 1-2: empty vs a square
+    assert out.shape == (2,) and np.isnan(out[0]) and out[1] == 1.0

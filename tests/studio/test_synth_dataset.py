@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from calib.errors import InputError
-from studio.synth.dataset import DatasetConfig, generate_dataset, generate_shard, load_split, unpack_masks
+from studio.canonical.data import load_split, unpack_masks
+from studio.synth.dataset import DatasetConfig, generate_dataset, generate_shard
 from tests.studio.standin import StandInSource
 
 CFG = DatasetConfig(n=32, image_size=(96, 72), poses_per_character=2, views_per_pose=4, shard_size=8,
@@ -109,7 +110,7 @@ def test_resume_accepts_a_dataset_written_before_a_config_field_existed(dataset)
 
 
 def test_concat_splits_keeps_shards_distinct_and_remaps_bodies(dataset, tmp_path):
-    from studio.synth.dataset import concat_splits
+    from studio.canonical.data import concat_splits
 
     other = tmp_path / "other"  # the same bodies listed in another order: b1 held out of train
     generate_dataset(other, StandInSource(), CFG, n_train=8, n_test=8)
@@ -127,7 +128,7 @@ def test_concat_splits_keeps_shards_distinct_and_remaps_bodies(dataset, tmp_path
 def test_concat_splits_refuses_different_sizes(dataset, tmp_path):
     from dataclasses import replace
 
-    from studio.synth.dataset import concat_splits
+    from studio.canonical.data import concat_splits
 
     big = tmp_path / "big"
     generate_dataset(big, StandInSource(), replace(CFG, n=64), n_train=8, n_test=8)

@@ -2,7 +2,7 @@ import pytest
 
 pytest.importorskip("torch")
 
-from studio.canonical.bench import bench_chart, run_bench  # noqa: E402
+from studio.bench.cnn import bench_chart, run_bench  # noqa: E402
 from studio.canonical.model import ModelConfig  # noqa: E402
 
 

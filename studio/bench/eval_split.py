@@ -12,33 +12,25 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.camera import Camera
-from calib.virtual import CanonicalFrame
-from reports.metrics import PAPER_THRESHOLDS, binned_mean, mask_scores, summarize
+from calib.errors import InputError
+from calib.fileio import write_image_atomic
+from reports.charts import theta_chart as chart
+from reports.metrics import PAPER_THRESHOLDS, binned_mean, mask_scores, root_errors, summarize
+from studio.canonical.baseline_planar import planar_shadow
+from studio.canonical.checkpoint import load_model
+from studio.canonical.data import dataset_config, entry_camera, entry_frame, inflated_split, load_split, unpack_masks
+from studio.canonical.inputs import batch_inputs, to_occupancy
+from studio.canonical.prior import attach_priors
+from studio.console import progress
 
 THETA_EDGES = np.arange(0, 181, 10)
 METHODS = ("cnn", "baseline_a", "baseline_b")
-
-
-def entry_camera(split, i: int) -> Camera:
-    """The camera of entry ``i`` of a :class:`studio.synth.dataset.Split`."""
-    a = split.arrays
-    w = int(a["image_width"])
-    h = a["image"].shape[1]
-    return Camera(K=a["K"][i], R=a["R"][i], t=a["t"][i], dist=a["dist"][i], image_size=(w, h))
-
-
-def entry_frame(split, i: int, pad: float) -> CanonicalFrame:
-    return CanonicalFrame(split.arrays["g"][i], float(split.arrays["h"][i]), n=split.n, pad=pad)
 
 
 def predict_split(model, split, idx, variant: str, batch_size: int = 16, device: str = "cpu",
                   prior: bool = False) -> np.ndarray:
     """(K, N, N) float32 occupancy predicted by ``model`` for entries ``idx``."""
     import torch
-
-    from studio.canonical.inputs import batch_inputs, to_occupancy
-    from studio.console import progress
 
     out = []
     model.eval()
@@ -52,10 +44,6 @@ def predict_split(model, split, idx, variant: str, batch_size: int = 16, device:
 
 def baseline_split(split, idx, pad: float) -> np.ndarray:
     """(K, N, N) float32 baseline (a) shadows for entries ``idx``."""
-    from studio.canonical.baseline_planar import planar_shadow
-    from studio.console import progress
-    from studio.synth.dataset import unpack_masks
-
     w = int(split.arrays["image_width"])
     out = []
     for i in progress(idx, total=len(idx), description="baseline (a)"):
@@ -63,19 +51,6 @@ def baseline_split(split, idx, pad: float) -> np.ndarray:
         out.append(planar_shadow(mask, entry_camera(split, i), entry_frame(split, i, pad),
                                  split.arrays["light"][i]))
     return np.stack(out)
-
-
-def inflated_split(split, idx, pad: float, thickness: float | None = None) -> np.ndarray:
-    """(K, N, N) float32 baseline (b) shadows (inflated silhouette) for entries ``idx``."""
-    from studio.canonical.baseline_inflate import THICKNESS, inflated_shadow
-    from studio.console import progress
-
-    canon = split.masks("canon", idx)
-    out = []
-    for j, i in enumerate(progress(idx, total=len(idx), description="baseline (b)")):
-        out.append(inflated_shadow(canon[j], entry_camera(split, i).center, entry_frame(split, i, pad),
-                                   split.arrays["light"][i], THICKNESS if thickness is None else thickness))
-    return np.stack(out) if out else np.zeros((0, split.n, split.n), np.float32)
 
 
 def score(preds: dict[str, np.ndarray], ref, theta) -> dict:
@@ -108,8 +83,6 @@ def markdown_table(result: dict) -> str:
 
 def theta_chart(result: dict, path) -> Path:
     """Dice@0.5 per 10-degree theta bin, one line per method (the paper's Fig. 6)."""
-    from reports.charts import theta_chart as chart
-
     series = {name: (r["theta_bins"]["dice_mean"], r["theta_bins"]["dice_std"])
               for name, r in result["methods"].items()}
     return chart(THETA_EDGES[:-1] + 5, series, path, "Dice @ 0.5")
@@ -117,8 +90,6 @@ def theta_chart(result: dict, path) -> Path:
 
 def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8) -> Path:
     """A PNG of ``count`` entries: canonical mask | truth | each method (255 = occupied)."""
-    from calib.fileio import write_image_atomic
-
     pick = np.linspace(0, len(idx) - 1, min(count, len(idx))).astype(int)
     rows = []
     for j in pick:
@@ -134,20 +105,13 @@ def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8)
 def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, batch_size: int = 16,
              device: str = "cpu") -> tuple[dict, dict[str, np.ndarray], np.ndarray, object]:
     """Score the CNN in ``checkpoint`` and baselines (a) and (b) on a split; returns (result, preds, idx, split)."""
-    from studio.canonical.checkpoint import load_model
-    from studio.synth.dataset import dataset_config, load_split
-
     split = load_split(data_root, split_name)
     pad = float(dataset_config(data_root)["pad"])
     model, cfg, _ = load_model(checkpoint, device=device)
     if cfg.n != split.n:
-        from calib.errors import InputError
-
         raise InputError(f"{checkpoint}: model is N = {cfg.n} but {data_root} is N = {split.n}")
     idx = np.arange(len(split)) if not limit else np.arange(min(limit, len(split)))
     if cfg.prior:
-        from studio.canonical.prior import attach_priors
-
         attach_priors(split, pad)
     preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device, cfg.prior),
              "baseline_a": baseline_split(split, idx, pad),
@@ -155,10 +119,8 @@ def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, ba
     ref = split.masks("shadow", idx)
     result = score(preds, ref, split.arrays["theta"][idx])
     a = split.arrays
-    g_err = np.linalg.norm((a["g"][idx] - a["g_true"][idx])[:, :2], axis=1) * 100
-    h_err = (a["h"][idx] - a["h_true"][idx]) / a["h_true"][idx] * 100
-    result["subject"] = {"g_error_cm": summarize(g_err), "h_error_percent": summarize(h_err),
-                         "h_abs_error_percent": summarize(np.abs(h_err))}
+    err = root_errors(a["g"][idx], a["h"][idx], a["g_true"][idx], a["h_true"][idx])  # the dataset's floor: z = 0
+    result["subject"] = {k: summarize(v) for k, v in err.items()}
     result.update({"checkpoint": str(checkpoint), "data": str(data_root), "split": split_name,
                    "model": cfg.to_dict()})
     return result, preds, idx, split

@@ -4,30 +4,24 @@ import numpy as np
 import pytest
 
 from calib.plane import Plane
-from recon.accuracy import LIGHT_HEIGHT, LIGHT_RADIUS, appc_lights, score_frame, summarize
+from studio.bench.recon_accuracy import score_frame, summarize
+from studio.canonical.light_sampling import appc_lights
 from recon.frame import HullOptions
+from recon.mesh import Mesh
 from recon.raster import rasterize_silhouette
-from recon.shapes import capsule_person, ring_cameras
-
-
-def test_lights_follow_the_paper():
-    g = np.array([0.5, -0.2, 0.0])
-    L = appc_lights(g, 200, np.random.default_rng(1))
-    r = np.linalg.norm(L[:, :2] - g[:2], axis=1)
-    assert LIGHT_RADIUS[0] <= r.min() and r.max() <= LIGHT_RADIUS[1]
-    assert LIGHT_HEIGHT[0] <= L[:, 2].min() and L[:, 2].max() <= LIGHT_HEIGHT[1]
+from tests.recon.shapes import capsule_person, ring_cameras
 
 
 def test_score_of_a_capsule_person():
     v, f = capsule_person(height=1.7, g=(0.1, 0.0), stride=0.0)
     cams = ring_cameras(8, jitter=0.4, image_size=(240, 180), target=(0.1, 0.0, 0.9))
     masks = [rasterize_silhouette(v, f, c) for c in cams]
-    lights = appc_lights([0.1, 0, 0], 3, np.random.default_rng(0))
+    lights = appc_lights(np.random.default_rng(0), [0.1, 0, 0], 3)
     s = score_frame(cams, masks, Plane.floor(), v, f, [0.1, 0.0, 0.0], 1.7, lights, HullOptions(resolution=64), 64)
     assert s.iou.shape == (3,) and np.all(s.iou > 0.85)
     assert np.all(s.missed < 0.05)  # the hull contains the subject, up to the voxels
     assert np.allclose(s.iou, (1 - s.missed) / (1 + s.extra), atol=1e-9)  # shares of the true shadow
-    assert s.g_err < 0.03 and s.h_err < 0.03
+    assert s.g_err_cm < 3 and s.h_err_pct < 3
     row = summarize([s, s])
     assert row["frames"] == 2 and row["lights"] == 6
     assert row["shadow_iou_mean"] == pytest.approx(s.iou.mean())
@@ -36,9 +30,8 @@ def test_score_of_a_capsule_person():
 
 def test_overlay_colours_a_bigger_hull_red_only():
     from calib.virtual import CanonicalFrame
-    from recon.accuracy import OVERLAY_COLOURS, shadow_overlay
-    from recon.mesh import Mesh
-    from recon.shapes import sphere
+    from studio.bench.recon_accuracy import OVERLAY_COLOURS, shadow_overlay
+    from tests.recon.shapes import sphere
 
     v, f = sphere(0.3, subdivisions=3)
     frame = CanonicalFrame(np.array([0.0, 0.0, 0.0]), 0.8, n=64)  # O at 0.4 m up; spheres around it

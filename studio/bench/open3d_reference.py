@@ -43,10 +43,3 @@ def open3d_carve(cameras: list[Camera], masks, grid: Grid, keep_outside: bool = 
     if timings is not None:
         timings.update(dense=1e3 * (t1 - t0), carve=1e3 * (t2 - t1), readout=1e3 * (time.perf_counter() - t2))
     return occ
-
-
-def occupancy_iou(a, b) -> float:
-    """IoU of two (nx, ny, nz) bool voxel sets (1.0 when both are empty)."""
-    inter = np.logical_and(a, b).sum()
-    union = np.logical_or(a, b).sum()
-    return 1.0 if union == 0 else float(inter / union)

@@ -6,7 +6,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from studio.canonical.checkpoint import save_checkpoint  # noqa: E402
-from studio.canonical.evaluate import markdown_table, score  # noqa: E402
+from studio.bench.eval_split import markdown_table, score  # noqa: E402
 from studio.canonical.model import ModelConfig, build_model  # noqa: E402
 from studio.cli import main  # noqa: E402
 from studio.synth.dataset import DatasetConfig, generate_dataset  # noqa: E402

@@ -3,7 +3,7 @@
 For every frame and every chosen camera, lights are placed as in training (App. C:
 2-5 m from the subject, 1.75-3.5 m high) at camera-light angles spread over 0-180
 degrees. The CNN predicts from that one camera's mask; the reference is the true mesh
-(``truth/meshes``) rasterised on the prediction's own canonical frame (DESIGN.md,
+(``truth/meshes``) rasterised on the prediction's own canonical frame (docs/design.md,
 "Compare in one frame"). Baselines (a) and (b) are scored the same way.
 """
 
@@ -11,20 +11,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from calib.errors import InputError
+from calib.fileio import write_image_atomic
+from calib.plane import Plane
 from recon.raster import rasterize_silhouette
-from reports.metrics import dice, iou, summarize
-from studio.canonical.evaluate import METHODS
+from reports.charts import theta_chart as chart
+from reports.metrics import binned_mean, defined_mean, dice, iou, root_errors, summarize
+from studio.bench.eval_split import METHODS
+from studio.canonical.baseline_inflate import inflated_shadow
+from studio.canonical.baseline_planar import planar_shadow
+from studio.canonical.canonicalize import canonical_mask
+from studio.canonical.light_sampling import appc_lights, floor_azimuth_axes
+from studio.canonical.predict import ShadowPredictor
+from studio.console import progress
+from studio.sequence import open_sequence
 
 
-def sequence_lights(rng, g, camera_center, thetas) -> np.ndarray:
-    """(K, 3) world lights around ``g`` (3,) at camera-light angles ``thetas`` (K,) degrees."""
-    d = np.asarray(camera_center, float)[:2] - g[:2]
-    az_c = np.arctan2(d[1], d[0])
+def sequence_lights(rng, g, camera_center, thetas, floor: Plane = Plane.floor()) -> np.ndarray:
+    """(K, 3) world App. C lights around ``g`` (3,) world at camera-light angles ``thetas`` (K,)
+    degrees from the camera at ``camera_center`` (3,) world, each on a random side."""
+    e1, e2 = floor_azimuth_axes(floor.normal)
+    d = np.asarray(camera_center, float) - g
+    az_c = np.arctan2(d @ e2, d @ e1)
     out = []
     for th in thetas:
         az = az_c + np.radians(th) * rng.choice([-1.0, 1.0])
-        r = rng.uniform(2.0, 5.0)
-        out.append([g[0] + r * np.cos(az), g[1] + r * np.sin(az), rng.uniform(1.75, 3.5)])
+        out.append(appc_lights(rng, g, azimuth=az, floor=floor)[0])
     return np.array(out)
 
 
@@ -35,17 +47,10 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
     Returns (result, examples): ``examples`` holds the middle frame's textures, one dict per
     camera and light with ``canon``, ``truth`` and every method's (N, N) shadow.
     """
-    from calib.errors import InputError
-    from studio.canonical.baseline_inflate import inflated_shadow
-    from studio.canonical.baseline_planar import planar_shadow
-    from studio.canonical.canonicalize import canonical_mask
-    from studio.canonical.predict import ShadowPredictor
-    from studio.console import progress
-    from studio.sequence import open_sequence
-
     seq = open_sequence(seq_dir)
     if seq.truth is None:
         raise InputError(f"{seq_dir}: no truth/ folder, so there is no true mesh to score against")
+    floor = seq.rig.floor_or_default()
     predictor = ShadowPredictor(checkpoint, device=device)
     names = list(cameras) if cameras else seq.names
     frames = [f for f in seq.frames if seq.truth.has_mesh(f)][: limit or None]
@@ -59,11 +64,10 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
             mask = seq.mask(name, f)
             if not mask.any():
                 continue
-            lights = sequence_lights(rng, seq.truth.g(f), cam.center, thetas)
+            lights = sequence_lights(rng, seq.truth.g(f), cam.center, thetas, floor)
             pred = predictor.predict(mask, cam, lights, floor=seq.rig.floor, source=f"{name} frame {f}")
             canon = canonical_mask(mask, cam, pred.frame)
-            subject = {"g_error_cm": 100 * float(np.linalg.norm((pred.frame.g - seq.truth.g(f))[:2])),
-                       "h_error_percent": 100 * (pred.frame.h / seq.truth.h(f) - 1)}
+            subject = root_errors(pred.frame.g, pred.frame.h, seq.truth.g(f), seq.truth.h(f), floor.normal)
             for k, L in enumerate(lights):
                 ref = rasterize_silhouette(verts, faces, pred.frame.camera(L))
                 shadows = {"cnn": pred.shadows[k], "baseline_a": planar_shadow(mask, cam, pred.frame, L),
@@ -77,12 +81,12 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
     if not rows:
         raise InputError(f"{seq_dir}: no frame with both a mask and a true mesh to score")
     keys = tuple(k for k in rows[0] if k.endswith(("_iou", "_dice")))
-    per_frame = {k: [np.mean([r[k] for r in rows if r["frame"] == f]) for f in frames] for k in keys}
+    per_frame = {k: [defined_mean([r[k] for r in rows if r["frame"] == f]) for f in frames] for k in keys}
     views = list({(r["frame"], r["camera"]): r for r in rows}.values())  # one per view, for g and h
-    subject = {"g_error_cm": summarize([r["g_error_cm"] for r in views]),
-               "h_abs_error_percent": summarize([abs(r["h_error_percent"]) for r in views]),
-               "g_error_cm_by_camera": {c: summarize([r["g_error_cm"] for r in views if r["camera"] == c])
-                                        for c in names}}
+    subject = {"g_err_cm": summarize([r["g_err_cm"] for r in views]),
+               "h_err_pct": summarize([r["h_err_pct"] for r in views]),
+               "g_err_cm_by_camera": {c: summarize([r["g_err_cm"] for r in views if r["camera"] == c])
+                                      for c in names}}
     return {"sequence": str(seq_dir), "character": seq.truth.character, "motion": seq.truth.motion,
             "checkpoint": str(predictor.path), "cameras": names, "n_frames": len(frames),
             "summary_over_frames": {k: summarize(v) for k, v in per_frame.items()}, "subject": subject,
@@ -101,8 +105,6 @@ def overlay(truth, pred) -> np.ndarray:
 
 def example_grid(examples: list[dict], path, methods=METHODS):
     """A PNG: per camera and light, the canonical mask, then each method over the truth (:func:`overlay`)."""
-    from calib.fileio import write_image_atomic
-
     rows = []
     for e in examples:
         tiles = [np.repeat((np.asarray(e["canon"]) >= 0.5).astype(np.uint8)[..., None] * 255, 3, -1)]
@@ -113,9 +115,6 @@ def example_grid(examples: list[dict], path, methods=METHODS):
 
 def theta_chart(result: dict, path, n_bins: int, methods=METHODS):
     """IoU@0.5 against the camera-light angle, ``n_bins`` bins over 0-180 degrees, one line per method."""
-    from reports.charts import theta_chart as chart
-    from reports.metrics import binned_mean
-
     rows = result["rows"]
     edges = np.linspace(0, 180, n_bins + 1)
     theta = [r["theta"] for r in rows]

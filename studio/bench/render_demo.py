@@ -9,12 +9,19 @@ import numpy as np
 
 from calib.camera import Camera
 from calib.fileio import write_image_atomic, write_json_atomic
+from calib.plane import Plane
 from calib.virtual import CanonicalFrame
+from recon.raster import rasterize_silhouette
+from recon.shadow import canonical_shadow
+from reports.metrics import iou
+from studio.bench import standins
 from studio.console import info
-from studio.render import contact, shadow_masks as sm, standins
+from studio.render import contact, shadow_masks as sm
 from studio.render.gobo import gobo_distance
 from studio.render.layout import default_layout
 from studio.render.lights import LightSpec
+from studio.synth.characters import make_character
+from studio.synth.sequence import subject_truth
 
 G, H = np.zeros(3), 1.75
 KEY = LightSpec(position=(-1.5, -1.2, 3.5), name="key")
@@ -36,7 +43,7 @@ def _figure_scene(camera, light, samples, n=256, mesh=None, g=G, h=H):
 
     frame = CanonicalFrame(g, h, n=n)
     v, f = mesh if mesh is not None else standins.standing_figure(G, H, facing_deg=-60)
-    tex = {light.name: standins.canonical_shadow(v, f, frame, light.L)}
+    tex = {light.name: canonical_shadow(v, f, frame, light.L)}
     ss = ShadowScene(camera, default_layout(g, h, light.L, VIEW["center"]), [light], samples=samples,
                      denoise=True, texture_size=n)
     ss.set_frame(frame, tex, (v, f))
@@ -45,7 +52,6 @@ def _figure_scene(camera, light, samples, n=256, mesh=None, g=G, h=H):
 
 def hard_vs_soft(out: Path, width: int = 320, samples: int = 32, radius: float = 0.12) -> dict:
     """Canonical-gobo renders: hard point light, soft sphere light, soft area light, side by side."""
-    from recon.raster import rasterize_silhouette
     from studio.render.composite import composite
     from studio.render.cycles import to_srgb8
 
@@ -65,12 +71,8 @@ def hard_vs_soft(out: Path, width: int = 320, samples: int = 32, radius: float =
 def contact_shadows(out: Path, width: int = 320, samples: int = 32, character: str = "CesiumMan",
                     frame_index: int = 0) -> dict:
     """Close-up on the feet of a synthetic character: its true mesh's own shadow vs the gobo."""
-    from calib.plane import Plane
-    from recon.raster import rasterize_silhouette
     from studio.render.composite import composite
     from studio.render.cycles import to_srgb8
-    from studio.synth.characters import make_character
-    from studio.synth.sequence import subject_truth
 
     ch = make_character(character)
     v, f = ch.vertices(frame_index), ch.faces
@@ -89,7 +91,7 @@ def contact_shadows(out: Path, width: int = 320, samples: int = 32, character: s
     gobo = sm.gobo_shadow(ring, KEY.L, frame, tex["key"], gobo_distance(frame, KEY.L))
     return {"character": character, "frame": frame_index, "ring_points": int(len(ring)),
             "true_shadow_fraction": float(true.mean()),
-            "coverage": contact.contact_coverage(true, gobo), "iou": sm.iou(true, gobo)}
+            "coverage": contact.contact_coverage(true, gobo), "iou": iou(true, gobo, axes=None)}
 
 
 def character_contact(name: str, frames, n: int = 256) -> dict:
@@ -98,17 +100,13 @@ def character_contact(name: str, frames, n: int = 256) -> dict:
     The gobo (its true mesh's canonical shadow, at ``n`` texels) against the mesh's own
     shadow, for the demo's key light, on the floor ring around the soles.
     """
-    from calib.plane import Plane
-    from studio.synth.characters import make_character
-    from studio.synth.sequence import subject_truth
-
     character = make_character(name)
     per_frame = []
     for f in frames:
         v, fc = character.vertices(f), character.faces
         g, h = subject_truth(v, fc, Plane.floor())
         frame = CanonicalFrame(g, h, n=n)
-        tex = standins.canonical_shadow(v, fc, frame, KEY.L)
+        tex = canonical_shadow(v, fc, frame, KEY.L)
         ring = contact.floor_ring(v, fc, reach=0.02)
         true = sm.mesh_shadow(ring, KEY.L, v, fc)
         gobo = sm.gobo_shadow(ring, KEY.L, frame, tex, gobo_distance(frame, KEY.L))

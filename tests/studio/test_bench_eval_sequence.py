@@ -35,8 +35,8 @@ def test_sequence_eval_scores_every_method_and_the_subject(sequence, tmp_path):
     for method in ("cnn", "baseline_a", "baseline_b"):
         assert 0.0 <= s[f"{method}_iou"]["mean"] <= s[f"{method}_dice"]["mean"] <= 1.0
     assert s["baseline_b_iou"]["mean"] > 0.3  # a real shadow of CesiumMan, not an empty map
-    g = r["subject"]["g_error_cm"]["mean"]
-    assert 0.0 < g < 40.0 and set(r["subject"]["g_error_cm_by_camera"]) == set(r["cameras"])
+    g = r["subject"]["g_err_cm"]["mean"]
+    assert 0.0 < g < 40.0 and set(r["subject"]["g_err_cm_by_camera"]) == set(r["cameras"])
     md = (out / "eval_sequence.md").read_text()
     assert "baseline_b" in md and "g error" in md
     import cv2
@@ -49,7 +49,7 @@ def test_sequence_eval_scores_every_method_and_the_subject(sequence, tmp_path):
 def test_overlay_colours():
     import numpy as np
 
-    from studio.canonical.sequence_eval import overlay
+    from studio.bench.eval_sequence import overlay
 
     t = np.array([[1, 1, 0, 0]], float)
     p = np.array([[1, 0, 1, 0]], float)

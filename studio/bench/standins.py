@@ -1,16 +1,13 @@
-"""Stand-in subjects until real hulls and predicted canonical shadows exist.
+"""Stand-in subjects for the render demo, the render bench and tests.
 
 A sphere occluder and a simple standing figure (feet on the floor, legs, torso, arms,
-head), each with its exact canonical shadow from :func:`recon.raster.rasterize_silhouette`
-through the canonical shadow camera at the light.
+head); their exact canonical shadows come from :func:`recon.shadow.canonical_shadow`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from calib.virtual import CanonicalFrame
-from recon.raster import rasterize_silhouette
 from studio.render.bpyutil import uv_sphere
 
 
@@ -66,8 +63,3 @@ def standing_figure(g, h: float = 1.75, facing_deg: float = 0.0):
     a = np.radians(facing_deg)
     Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
     return v @ Rz.T + np.asarray(g, float), f
-
-
-def canonical_shadow(vertices, faces, frame: CanonicalFrame, light) -> np.ndarray:
-    """(N, N) uint8 canonical shadow (255 = occluder) of a mesh ((V, 3) world, (F, 3)) for ``light`` (3,)."""
-    return rasterize_silhouette(vertices, faces, frame.camera(light)).astype(np.uint8) * 255

@@ -1,0 +1,228 @@
+"""The hull stage: the multi-camera visual hull per frame, the ground-truth baseline.
+
+:func:`plan_hull` chooses the voxel size once per sequence (from a coarse hull of the
+first frame, and what the outputs need); :func:`hull_frame` turns one frame's masks into
+a :class:`HullFrame` in memory: the mesh, g, h, the hull's own canonical frame and its
+canonical shadow per light. :func:`run_hull_stage` maps it over the scene's frames and
+writes the outputs (never the way the next stage gets its input)::
+
+    meshes/000000.ply ...           # the hull mesh per frame, in the calibration's frame and unit
+    subject.json                    # floor, voxel size and why, per-frame g (calibration frame), h (m), timings,
+                                    # frames skipped and why
+    shadows/<light>/000000.png ...  # the hull's canonical shadow per light (255 = occluder), on its own plane
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from calib.errors import InputError
+from calib.fileio import write_image_atomic, write_json_atomic
+from calib.virtual import DEFAULT_PAD, CanonicalFrame
+from recon.carve import outside_report
+from recon.frame import HullOptions, carve_frame, reconstruct_frame
+from recon.mesh import Mesh, decimate, write_ply
+from recon.resolution import Resolution, choose_resolution
+from recon.shadow import canonical_shadow
+from recon.subject import subject_root
+from studio.console import info, progress, warn
+from studio.pipeline.scene import COARSE, Scene
+
+
+@dataclass(frozen=True)
+class HullConfig:
+    """Attributes:
+        resolution: R for an R^3-equivalent voxel grid over each frame's bounds; 0 derives
+            the voxel from the outputs (:mod:`recon.resolution`).
+        texture_size: canonical shadow size N; pad: texture side / subject height.
+        outside: voxels outside a camera's image: "keep" (that camera cannot tell) or "carve".
+        sample: voxel test, "center" or "corners" (:mod:`recon.carve`).
+        smooth: Taubin iterations; subvoxel: sub-voxel surface (:mod:`recon.surface`).
+        decimate: decimate meshes to the triangle budget the outputs need.
+    """
+
+    resolution: int = 128
+    texture_size: int = 128
+    pad: float = DEFAULT_PAD
+    outside: Literal["keep", "carve"] = "keep"
+    sample: Literal["center", "corners"] = "center"
+    smooth: int = 10
+    subvoxel: bool = True
+    decimate: bool = True
+
+    def options(self) -> HullOptions:
+        return HullOptions(self.resolution or 128, 0.0, self.outside, self.sample, self.smooth, 0, self.subvoxel)
+
+
+@dataclass(frozen=True)
+class HullPlan:
+    """The per-sequence choices: the carving options (voxel size set) and the output-driven resolution."""
+
+    options: HullOptions
+    resolution: Resolution
+    config: HullConfig
+
+
+@dataclass(eq=False)
+class HullFrame:
+    """One frame's hull, internal world.
+
+    Attributes:
+        frame: the frame index.
+        mesh: the hull mesh (decimated to the budget when asked).
+        g: (3,) float, the floor contact point; h: the height in metres.
+        canonical: the hull's own canonical frame (its g and h).
+        shadows: (K, N, N) bool, the hull's canonical shadow per scene light on ``canonical``.
+        record: the frame's line of subject.json (voxels, pieces, triangles, ms per step).
+        outside: camera name -> fraction of the hull outside its image.
+    """
+
+    frame: int
+    mesh: Mesh
+    g: np.ndarray
+    h: float
+    canonical: CanonicalFrame
+    shadows: np.ndarray
+    record: dict
+    outside: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(eq=False)
+class HullResult:
+    """The stage's output: frame -> :class:`HullFrame`, the frames skipped (and why), the plan."""
+
+    frames: dict[int, HullFrame]
+    skipped: list[dict]
+    plan: HullPlan
+
+
+def _masks(scene: Scene, f: int) -> tuple[list[np.ndarray], list[str]]:
+    """((H, W) bool masks of the hull cameras, names of those whose mask is empty)."""
+    masks = [scene.seq.mask(n, f) for n in scene.hull_cameras]
+    return masks, [n for n, m in zip(scene.hull_cameras, masks) if not m.any()]
+
+
+def plan_hull(scene: Scene, cfg: HullConfig) -> HullPlan:
+    """The voxel size (R^3-equivalent, or derived from the outputs) and the triangle budget,
+    from a coarse hull of the first frame that gives one (said on the console)."""
+    cams, coarse = scene.hull_cams(), replace(cfg.options(), resolution=COARSE, voxel_size=0.0)
+    hull, first_error = None, None
+    for f in scene.frames:
+        masks, empty = _masks(scene, f)
+        if empty:
+            first_error = first_error or f"frame {f}: the mask is empty in camera(s) {', '.join(empty)}"
+            continue
+        try:
+            hull, _ = carve_frame(cams, masks, coarse, scene.floor, where=f"frame {f}: ")
+            break
+        except InputError as e:
+            first_error = first_error or str(e)
+    if hull is None:
+        raise InputError(f"{scene.seq.root}: no frame gives a visual hull (first: {first_error})")
+    g, h = subject_root(hull.points(), scene.floor, hull.grid.voxel_size)
+    res = choose_resolution(g + 0.5 * h * scene.up, h, cfg.texture_size, cfg.pad, cams, cams)
+    options = cfg.options()
+    if cfg.resolution > 0:
+        info(f"voxel grid: {cfg.resolution}^3-equivalent over each frame's bounds "
+             f"(the outputs would need {res.voxel_size * 100:.2f} cm: {res.reason})")
+    else:
+        info(f"voxel grid derived from the outputs: {res.voxel_size * 100:.2f} cm ({res.reason})")
+        options = replace(options, voxel_size=res.voxel_size)
+    return HullPlan(options, res, cfg)
+
+
+def hull_frame(scene: Scene, plan: HullPlan, f: int, masks) -> HullFrame:
+    """One frame's :class:`HullFrame` from the hull cameras' ``masks`` (list of (H, W) bool)."""
+    cams, cfg = scene.hull_cams(), plan.config
+    t0 = time.perf_counter()
+    r = reconstruct_frame(cams, masks, scene.floor, plan.options, where=f"frame {f}: ")
+    t1 = time.perf_counter()
+    mesh = decimate(r.mesh, plan.resolution.triangle_budget(r.mesh.area())) if cfg.decimate else r.mesh
+    mesh = Mesh(mesh.vertices.astype(np.float32).astype(float), mesh.faces)  # exactly the PLY's vertices
+    frame = CanonicalFrame(r.g, r.h, n=cfg.texture_size, pad=cfg.pad, up=scene.up)
+    t2 = time.perf_counter()
+    shadows = np.array([canonical_shadow(mesh.vertices, mesh.faces, frame, L) for L in scene.light_positions],
+                       bool).reshape(-1, cfg.texture_size, cfg.texture_size)
+    t3 = time.perf_counter()
+    ms = {**{k: round(v, 2) for k, v in r.ms.items()}, "decimate": round(1e3 * (t2 - t1), 2),
+          "shadows": round(1e3 * (t3 - t2), 2), "total": round(1e3 * (t3 - t0), 2)}
+    record = {"frame": f, "g": [round(float(x), 6) for x in scene.to_user(r.g)], "h": round(r.h, 6),
+              "voxel_size": r.hull.grid.voxel_size, "n_voxels": r.hull.n_voxels,
+              "pieces_kept": int(sum(r.pieces.kept)), "voxels_dropped": r.pieces.dropped_voxels,
+              "triangles": mesh.n_faces, "ms": ms}
+    outside = dict(zip(scene.hull_cameras, outside_report(r.hull, cams).values()))
+    return HullFrame(f, mesh, r.g, r.h, frame, shadows, record, outside)
+
+
+def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None) -> HullResult:
+    """Every frame's hull (skipping, and listing, frames with an empty mask or no hull); writes ``out``."""
+    plan = plan_hull(scene, cfg)
+    frames, skipped = {}, []
+    for f in progress(scene.frames, total=len(scene.frames), description="visual hulls"):
+        masks, empty = _masks(scene, f)
+        if empty:
+            warn(f"frame {f}: the mask is empty in camera(s) {', '.join(empty)}; frame skipped")
+            skipped.append({"frame": f, "why": f"empty mask: {', '.join(empty)}"})
+            continue
+        try:
+            frames[f] = hull_frame(scene, plan, f, masks)
+        except InputError as e:
+            warn(f"{e}; frame skipped")
+            skipped.append({"frame": f, "why": str(e)})
+            continue
+        if out is not None:
+            _write_frame(scene, out, frames[f])
+    result = HullResult(frames, skipped, plan)
+    _warn_outside(result, cfg.outside)
+    if out is not None:
+        write_json_atomic(out / "subject.json", subject_summary(scene, result), force=True)
+    if not frames:
+        first = skipped[0] if skipped else {"frame": "-", "why": "no frames"}
+        raise InputError(f"{scene.seq.root}: no frame gave a visual hull ({len(skipped)} skipped; "
+                         f"first: frame {first['frame']}: {first['why']})")
+    ms = np.mean([h.record["ms"]["carve"] for h in frames.values()])
+    note = f", {len(skipped)} frame(s) skipped (listed in subject.json)" if skipped else ""
+    info(f"{len(frames)} hull(s) (carving {ms:.1f} ms/frame on average){note}")
+    return result
+
+
+def _write_frame(scene: Scene, out: Path, hf: HullFrame) -> None:
+    """The frame's mesh (calibration frame and unit) and canonical shadows (255 = occluder)."""
+    mesh = hf.mesh
+    if not scene.to_world.is_identity:
+        mesh = Mesh(scene.to_user(mesh.vertices), mesh.faces)
+    write_ply(out / "meshes" / f"{hf.frame:06d}.ply", mesh)
+    for name, shadow in zip(scene.light_names, hf.shadows):
+        write_image_atomic(out / "shadows" / name / f"{hf.frame:06d}.png", shadow.astype(np.uint8) * 255, force=True)
+
+
+def _warn_outside(result: HullResult, policy: str) -> None:
+    worst: dict[str, float] = {}
+    for hf in result.frames.values():
+        for name, frac in hf.outside.items():
+            worst[name] = max(worst.get(name, 0.0), frac)
+    bad = {n: f for n, f in worst.items() if f > 0}
+    if bad:
+        what = "kept there (that camera cannot tell)" if policy == "keep" else "carved there"
+        listed = ", ".join(f"{n} {100 * f:.1f}%" for n, f in sorted(bad.items(), key=lambda kv: -kv[1]))
+        warn(f"part of the hull lies outside the image of {len(bad)} camera(s) (at most: {listed}); {what}")
+
+
+def subject_summary(scene: Scene, result: HullResult) -> dict:
+    """subject.json: the floor and voxel choices, per-frame g (calibration frame), h (metres), timings."""
+    cfg, res = result.plan.config, result.plan.resolution
+    worst = {n: max((hf.outside.get(n, 0.0) for hf in result.frames.values()), default=0.0)
+             for n in scene.hull_cameras}
+    back = scene.to_world.inverse()
+    return {"floor": back.plane(scene.floor).to_dict(), "floor_estimated": scene.floor_estimated,
+            "floor_how": scene.floor_how, "up": [float(x) for x in back.directions(scene.up)],
+            "units": scene.units, "world_from_user": scene.to_world.to_dict(), "cameras": scene.hull_cameras,
+            "outside_policy": cfg.outside, "sample": cfg.sample, "outside_fraction": worst,
+            "texture_size": cfg.texture_size, "pad": cfg.pad, "lights": scene.light_names,
+            "resolution": {"requested": cfg.resolution, "outputs_need_m": res.voxel_size, "why": res.reason},
+            "frames": [hf.record for hf in result.frames.values()], "skipped": result.skipped}
