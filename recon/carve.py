@@ -34,7 +34,7 @@ from calib.errors import InputError
 from calib.plane import Plane
 from recon.cellproject import IN, MIXED, OUT, CellProjector, FloorClassifier
 from recon.grid import Grid
-from recon.undistort import ideal_view, project_points
+from recon.undistort import ideal_view, project_columns
 
 OUTSIDE_POLICIES = ("keep", "carve")
 SAMPLES = ("center", "corners")
@@ -222,11 +222,12 @@ def outside_report(hull: Hull, cameras: list[Camera], max_points: int = 20000) -
     if len(idx) > max_points:
         idx = idx[np.linspace(0, len(idx) - 1, max_points).astype(int)]
     pts = hull.grid.centers(idx)
+    xyz = np.ascontiguousarray(pts.T)
     out = {}
     for cam in cameras:
         if len(pts) == 0:
             out[cam.name] = 0.0
             continue
-        u, v, z = project_points(cam, pts)
+        u, v, z = project_columns(cam, xyz)
         out[cam.name] = float(np.mean(~cam.in_image(np.stack([u, v], axis=1)) | (z <= 1e-6)))
     return out

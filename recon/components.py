@@ -56,6 +56,9 @@ def _label(occupancy):
     if box is None:
         return full, np.zeros(0, np.int64)
     labels, n = ndimage.label(occupancy[box], structure=np.ones((3, 3, 3), bool))  # on the occupied box only
+    if n <= 1:  # one piece: nothing to sort
+        full[box] = labels
+        return full, np.array([int(np.count_nonzero(labels))] if n else [], np.int64)
     sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
     order = np.argsort(-sizes, kind="stable")
     relabel = np.zeros(n + 1, np.int32)

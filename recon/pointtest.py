@@ -16,7 +16,7 @@ import numpy as np
 from calib.camera import Camera
 from calib.plane import Plane
 from recon.grid import Grid
-from recon.undistort import ideal_view, project_points
+from recon.undistort import ideal_view, project_columns
 
 
 class _View:
@@ -30,7 +30,11 @@ class _View:
 
     def value(self, points) -> np.ndarray:
         """(N, 3) world -> (N,) float: the bilinear mask value at each projection."""
-        u, v, z = project_points(self.camera, points)
+        return self.value_columns(np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3).T))
+
+    def value_columns(self, xyz) -> np.ndarray:
+        """(3, N) world coordinates as rows -> (N,) float: the bilinear mask value at each projection."""
+        u, v, z = project_columns(self.camera, xyz)
         with np.errstate(invalid="ignore"):
             u = np.clip(u, -1.0, self.w) + 1.0  # padded pixel coordinates
             v = np.clip(v, -1.0, self.h) + 1.0
@@ -91,9 +95,10 @@ class HullTest:
             ok &= self.floor.signed_distance(pts) >= 0
         if self.occ is not None:
             ok &= self._near(pts)
+        xyz = np.ascontiguousarray(pts.T)
         for view in self.views:
             i = np.flatnonzero(ok)
             if len(i) == 0:
                 break
-            ok[i] = view.value(pts[i]) >= 0.5
+            ok[i] = view.value_columns(xyz.take(i, axis=1)) >= 0.5
         return ok

@@ -15,12 +15,40 @@ MAX_GROWTH = 2.0
 
 
 def ideal_view(camera: Camera, mask, outside_value: bool = True) -> tuple[Camera, np.ndarray]:
-    """(camera, (H, W) bool mask) -> (pinhole camera, (H', W') bool mask) that carve the same space."""
+    """(camera, (H, W) bool mask) -> (pinhole camera, (H', W') bool mask) that carve the same space.
+
+    The pinhole camera and the remap tables depend on the camera only: they are made once per camera
+    (:func:`_ideal_maps`, cached) and each call only remaps the mask.
+    """
     mask = np.asarray(mask, bool)
     if not camera.has_distortion:
         return camera, mask
     import cv2
 
+    key = _camera_key(camera)
+    if key not in _MAPS:
+        if len(_MAPS) >= 64:
+            _MAPS.pop(next(iter(_MAPS)))
+        _MAPS[key] = _ideal_maps(camera)
+    pinhole, mx, my = _MAPS[key]
+    out = cv2.remap(mask.view(np.uint8), mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
+                    borderValue=2)
+    return pinhole, np.where(out == 2, outside_value, out > 0)
+
+
+def _camera_key(camera: Camera) -> tuple:
+    """Everything :func:`_ideal_maps` reads from ``camera``, hashable."""
+    return (camera.name, tuple(camera.image_size), np.asarray(camera.K, float).tobytes(),
+            np.asarray(camera.R, float).tobytes(), np.asarray(camera.t, float).tobytes(),
+            np.asarray(camera.dist, float).tobytes())
+
+
+_MAPS: dict = {}  # _camera_key -> _ideal_maps (a few dozen cameras at most)
+
+
+def _ideal_maps(camera: Camera) -> tuple[Camera, np.ndarray, np.ndarray]:
+    """The ideal pinhole camera of a distorted ``camera`` and, for each of its canvas pixels, where it
+    lies in the distorted image ((H', W') float32 x and y maps for ``cv2.remap``)."""
     w, h = camera.image_size
     s = np.linspace(0, 1, 64)
     border = np.concatenate([np.c_[s * (w - 1), np.zeros_like(s)], np.c_[s * (w - 1), np.full_like(s, h - 1)],
@@ -35,14 +63,13 @@ def ideal_view(camera: Camera, mask, outside_value: bool = True) -> tuple[Camera
     K[1, 2] -= lo[1]
     size = (int(hi[0] - lo[0]), int(hi[1] - lo[1]))
     pinhole = Camera(K=K, R=camera.R, t=camera.t, image_size=size, dist=np.zeros(5), name=camera.name)
-    # for each ideal canvas pixel, where it lies in the distorted image
     uu, vv = np.meshgrid(np.arange(size[0], dtype=float), np.arange(size[1], dtype=float))
     xy = (np.c_[uu.ravel(), vv.ravel(), np.ones(uu.size)] @ np.linalg.inv(K).T)[:, :2]
     src = camera._apply_K(camera.distort_normalized(xy)).astype(np.float32)
     mx, my = src[:, 0].reshape(uu.shape), src[:, 1].reshape(uu.shape)
-    out = cv2.remap(mask.astype(np.uint8), mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
-                    borderValue=2)
-    return pinhole, np.where(out == 2, outside_value, out > 0)
+    mx.flags.writeable = False
+    my.flags.writeable = False
+    return pinhole, mx, my
 
 
 def project_points(camera: Camera, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

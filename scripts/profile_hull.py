@@ -145,12 +145,12 @@ def main(argv=None) -> int:
             first_pass = dict(per)
     n = len(frames)
     width = max(len(k) for k in list(runs) + list(once) + ["first pass (lazy imports, numba, ...)"]) + 2
-    print(f"\n{'piece':<{width}}{'ms/frame':>10}")
+    print(f"\n{'piece':<{width}}{'ms/frame':>10}{'1st pass':>10}")
     total = 0.0
     for k, v in runs.items():
         m = float(np.min(v))
         total += m
-        print(f"{k:<{width}}{m:>10.1f}")
+        print(f"{k:<{width}}{m:>10.1f}{first_pass[k] / n:>10.1f}")
     print(f"{'per-frame total':<{width}}{total:>10.1f}")
     cold = sum(first_pass.values()) / n
     print(f"{'first pass (lazy imports, numba, ...)':<{width}}{cold:>10.1f}   (ms/frame of the first pass over the frames)")

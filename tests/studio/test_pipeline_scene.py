@@ -29,12 +29,13 @@ def sequence(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory):
-    from studio.canonical.checkpoint import save_checkpoint
-    from studio.canonical.model import ModelConfig, build_model
+def checkpoint():
+    """The shipped N = 128 model: fixed weights and fine texels, so that a one-texel change is small."""
+    from studio.canonical.predict import DEFAULT_WEIGHTS
 
-    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
-    return save_checkpoint(tmp_path_factory.mktemp("ckpt") / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
+    if not DEFAULT_WEIGHTS.is_file():
+        pytest.skip("the shipped CNN weights are missing")
+    return DEFAULT_WEIGHTS
 
 
 def _rotation(rng, max_deg=180.0):
@@ -65,7 +66,7 @@ def moved_copy(src, dst, Q, d, units="m", keep_floor=True):
 
 def _run(seq, out, checkpoint, render=True, **scene):
     return run_process(ProcessOptions(scene=SceneRequest(seq_dir=seq, **scene), out=out, checkpoint=checkpoint,
-                                      hull=HullConfig(resolution=48), render=render, preset="tiny", samples=2))
+                                      hull=HullConfig(resolution=64), render=render, preset="tiny", samples=2))
 
 
 @pytest.fixture(scope="module")
@@ -102,8 +103,11 @@ def test_any_world_frame_gives_the_same_scores(case, sequence, checkpoint, refer
     out = tmp_path / "out"
     summary = _run(seq, out, checkpoint)
     ref = reference(keep_floor)
+    # the same canonical IoUs: the mean within 0.005, each frame within 0.01 (the hull's voxel grid is
+    # axis-aligned in the internal world, so a rotated calibration voxelises the body a little differently)
+    assert summary["means"]["key/cnn_vs_hull_iou"] == pytest.approx(ref["means"]["key/cnn_vs_hull_iou"], abs=0.005)
     for ref_row, row in zip(ref["frames"], summary["frames"]):
-        assert row["key/cnn_vs_hull_iou"] == pytest.approx(ref_row["key/cnn_vs_hull_iou"], abs=0.005)
+        assert row["key/cnn_vs_hull_iou"] == pytest.approx(ref_row["key/cnn_vs_hull_iou"], abs=0.01)
     ref_h = _hull_h(Path(ref["out"]))
     assert np.allclose(_hull_h(out), ref_h, rtol=0.01)  # h in metres whatever the unit
     scene = json.loads((out / "scene.json").read_text())
