@@ -30,8 +30,16 @@ class Mesh:
 
     def area(self) -> float:
         """Surface area in square metres."""
-        t = self.vertices[self.faces]
-        return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+        v = np.asarray(self.vertices, float)
+        f = np.asarray(self.faces).reshape(-1, 3)
+        x, y, z = (np.ascontiguousarray(v[:, k]) for k in range(3))  # per coordinate: no (F, 3, 3) gather
+        p = [(c.take(f[:, 0]), c.take(f[:, 1]), c.take(f[:, 2])) for c in (x, y, z)]
+        a = [c1 - c0 for c0, c1, _ in p]
+        b = [c2 - c0 for c0, _, c2 in p]
+        cx = a[1] * b[2] - a[2] * b[1]
+        cy = a[2] * b[0] - a[0] * b[2]
+        cz = a[0] * b[1] - a[1] * b[0]
+        return float(0.5 * np.sqrt(cx * cx + cy * cy + cz * cz).sum())
 
     def volume(self) -> float:
         """Enclosed volume in cubic metres (signed sum of tetrahedra; the mesh should be closed)."""

@@ -144,21 +144,25 @@ def main(argv=None) -> int:
         if rep == 0:
             first_pass = dict(per)
     n = len(frames)
-    width = max(len(k) for k in list(runs) + list(once) + ["first pass (lazy imports, numba, ...)"]) + 2
+    width = max(len(k) for k in list(runs) + list(once) + ["per-frame total (1st pass)"]) + 2
     print(f"\n{'piece':<{width}}{'ms/frame':>10}{'1st pass':>10}")
     total = 0.0
     for k, v in runs.items():
         m = float(np.min(v))
         total += m
         print(f"{k:<{width}}{m:>10.1f}{first_pass[k] / n:>10.1f}")
-    print(f"{'per-frame total':<{width}}{total:>10.1f}")
+    print(f"{'per-frame total (warm)':<{width}}{total:>10.1f}")
     cold = sum(first_pass.values()) / n
-    print(f"{'first pass (lazy imports, numba, ...)':<{width}}{cold:>10.1f}   (ms/frame of the first pass over the frames)")
+    print(f"{'per-frame total (1st pass)':<{width}}{cold:>10.1f}   (with lazy imports and first calls)")
     print(f"\n{'one-off piece':<{width}}{'ms':>10}{'ms/frame':>10}")
-    for k, v in {**once, "imports (all)": sum(imports.values())}.items():
-        total += v / n
+    once_total = 0.0
+    for k, v in once.items():
+        once_total += v
         print(f"{k:<{width}}{v:>10.1f}{v / n:>10.1f}")
-    print(f"{'total per frame (with one-offs)':<{width}}{total:>10.1f}   over {n} frames, {len(lights)} light(s)")
+    up_front = sum(imports.values())
+    print(f"{'imports up front':<{width}}{up_front:>10.1f}{up_front / n:>10.1f}   (numpy, cv2, scipy.ndimage, recon)")
+    print(f"\none run of the stage: {cold + once_total / n:.1f} ms/frame over {n} frames, {len(lights)} light(s) "
+          f"(1st pass + one-offs); {cold + (once_total + up_front) / n:.1f} with the imports up front")
     print("\nimports up front (ms): " + ", ".join(f"{k} {v:.0f}" for k, v in imports.items()))
     print("heavy modules loaded by the end: " + ", ".join(m for m in HEAVY if m in sys.modules))
     return 0

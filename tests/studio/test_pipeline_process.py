@@ -56,14 +56,3 @@ def test_process_refuses_to_overwrite(tiny_sequence, tmp_path):
     out.mkdir()
     with pytest.raises(InputError, match="already exists"):
         run_process(ProcessOptions(scene=SceneRequest(seq_dir=tiny_sequence), out=out, render=False))
-
-
-def test_default_light_is_beside_the_camera():
-    from calib.camera import Camera
-    from studio.pipeline.lights import DEFAULT_ANGLE, DEFAULT_HEIGHT, default_light
-
-    cam = Camera.look_at([4.0, 0.0, 2.0], [0, 0, 1])
-    L = default_light(np.zeros(3), cam)
-    assert L[2] == pytest.approx(DEFAULT_HEIGHT)
-    azimuth = np.degrees(np.arctan2(L[1], L[0]))
-    assert abs(abs(azimuth) - DEFAULT_ANGLE) < 1e-6

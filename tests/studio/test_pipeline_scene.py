@@ -112,6 +112,13 @@ def test_any_world_frame_gives_the_same_scores(case, sequence, checkpoint, refer
     assert np.allclose(_hull_h(out), ref_h, rtol=0.01)  # h in metres whatever the unit
     scene = json.loads((out / "scene.json").read_text())
     assert scene["units"] == units and scene["floor_estimated"] == (not keep_floor)
+    # meshes are written back in the calibration's frame and unit
+    from calib.similarity import Similarity
+    from recon.mesh import read_ply
+
+    mesh = read_ply(out / "recon" / "meshes" / "000000.ply")
+    z = Similarity.from_dict(scene["world_from_user"]).points(mesh.vertices)[:, 2]
+    assert z.max() == pytest.approx(_hull_h(out)[0], abs=1e-3) and abs(z.min()) < 0.05
     # the shadow lands on the floor in the renders (scene-space masks of the hull's shadow)
     import cv2
 
@@ -165,3 +172,27 @@ def test_skewed_lens_is_refused_before_any_stage(sequence, checkpoint, tmp_path)
     with pytest.raises(InputError, match="skew"):
         _run(seq, tmp_path / "out", checkpoint)
     assert not (tmp_path / "out" / "recon").exists()
+
+
+def test_render_sequence_reads_process_outputs_in_the_users_frame(sequence, checkpoint, tmp_path):
+    """`studio render sequence` on process's cnn/ and meshes/ of a millimetre, rotated calibration
+    puts the same shadows in the same places as process's own render stage."""
+    from studio.cli import main
+
+    seq = moved_copy(sequence, tmp_path / "seq", _rotation(np.random.default_rng(3), 40.0),
+                     np.array([250.0, -100.0, 40.0]), "mm", True)
+    out = tmp_path / "out"
+    _run(seq, out, checkpoint, frames=[0])
+    light = json.loads((out / "scene.json").read_text())["lights"][0]["position_user"]
+    again = tmp_path / "again"
+    assert main(["render", "sequence", str(seq), "-o", str(again), "--lights", *map(str, light),
+                 "--canonical", str(out / "cnn"), "--hull", str(out / "recon" / "meshes"),
+                 "--frames", "0", "--preset", "tiny", "--samples", "2", "--no-masks"]) == 0
+    import cv2
+
+    plain = cv2.imread(str(out / "render" / "none" / "plate" / "000000.png")).astype(int)
+    for variant in ("hull", "canonical"):
+        a = cv2.imread(str(out / "render" / variant / "plate" / "000000.png")).astype(int)
+        b = cv2.imread(str(again / variant / "plate" / "000000.png")).astype(int)
+        shadow = np.abs(a - plain).mean()  # how much the shadow changes the image
+        assert shadow > 1.0 and np.abs(a - b).mean() < 0.1 * shadow, variant
