@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from calib.errors import CalibError
+from calib.plane import Plane
 
 ORTHO_TOL = 1e-5
 
@@ -258,8 +259,6 @@ class Camera:
 
     def intersect_floor(self, pixels, floor=None) -> np.ndarray:
         """(N, 2) pixels -> (N, 3) world points on the floor (z = 0 by default)."""
-        from calib.plane import Plane
-
         return self.intersect_plane(pixels, floor or Plane.floor())
 
     # ----- images ----------------------------------------------------------

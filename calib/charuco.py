@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from calib.board_poses import chain_poses, refine_poses
 from calib.camera import Camera
 from calib.errors import CalibError
 from calib.io import Rig
@@ -217,8 +218,6 @@ def calibrate_charuco(images: dict[str, dict[str, np.ndarray]], spec: BoardSpec 
         board_on_floor: the reference board lies on the floor: write the floor z = 0.
         progress: optional ``progress(iterable, total, description)`` wrapper for the detection loop.
     """
-    from calib.board_poses import chain_poses, refine_poses
-
     calibs, skipped = {}, {}
     for cam, views in images.items():
         items = sorted(views.items())

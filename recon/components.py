@@ -69,10 +69,11 @@ def _label(occupancy):
 
 def _box(occupancy):
     """(nx, ny, nz) bool -> the slices of its occupied box (None if empty)."""
+    yz = occupancy.any(axis=0)  # two passes over the grid, not three
+    spans = [occupancy.reshape(len(occupancy), -1).any(axis=1), yz.any(axis=1), yz.any(axis=0)]
     out = []
-    for a in range(3):
-        other = tuple(b for b in range(3) if b != a)
-        hit = np.flatnonzero(occupancy.any(axis=other))
+    for hit in spans:
+        hit = np.flatnonzero(hit)
         if len(hit) == 0:
             return None
         out.append(slice(int(hit[0]), int(hit[-1]) + 1))
@@ -137,12 +138,13 @@ def _unique(keys) -> np.ndarray:
 
 def supported_pieces(occupancy, grid: Grid, cameras: list[Camera]) -> Pieces:
     """(nx, ny, nz) bool hull -> the pieces the silhouettes of ``cameras`` need (see the module docstring)."""
-    occupancy = np.asarray(occupancy, bool)
+    occupancy = np.ascontiguousarray(occupancy, bool)
     labels, sizes = _label(occupancy)
     n = int(np.sum(sizes >= MIN_VOXELS)) or min(1, len(sizes))
     crumbs = int(sizes[n:].sum())
     if n <= 1:
-        return Pieces(labels == 1 if n else occupancy.copy(), sizes[:n].tolist(), [True] * n, crumbs)
+        one = occupancy.copy() if len(sizes) <= 1 else labels == 1  # a single piece is the occupancy
+        return Pieces(one, sizes[:n].tolist(), [True] * n, crumbs)
     shares = unique_shares(labels, n, grid, cameras)
     kept = shares.max(axis=1) >= UNIQUE_SHARE
     kept[0] = True

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from calib.fileio import atomic_path
+
 
 def pyplot():
     """``matplotlib.pyplot`` on the non-interactive Agg backend (no display needed)."""
@@ -17,8 +19,6 @@ def pyplot():
 
 def save_figure(fig, path, dpi: int = 110) -> Path:
     """Write ``fig`` to ``path`` as PNG atomically (overwriting), then close it."""
-    from calib.fileio import atomic_path
-
     plt = pyplot()
     with atomic_path(path, force=True) as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")

@@ -53,6 +53,9 @@ def main(argv=None) -> int:
     ap.add_argument("--pad", type=float, default=1.3)
     ap.add_argument("--repeat", type=int, default=2, help="passes over the frames (the fastest is shown: the machine may be shared)")
     ap.add_argument("--frames", type=int, nargs="*", default=None)
+    ap.add_argument("--cpu", action="store_true",
+                    help="per-frame pieces in CPU seconds of this process (steadier on a shared machine; "
+                         "counts every thread's time)")
     a = ap.parse_args(argv)
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     imports = _imports()
@@ -95,25 +98,24 @@ def main(argv=None) -> int:
     res = choose_resolution(g0 + 0.5 * h0 * floor.normal, h0, a.texture_size, a.pad, cams, cams)
     once["resolution probe (coarse hull)"] = 1e3 * (time.perf_counter() - t)
 
+    clock = time.process_time if a.cpu else time.perf_counter
     runs: dict[str, list[float]] = defaultdict(list)
     out = Path(tempfile.mkdtemp(prefix="profile_hull_"))
     first_pass = {}
     for rep in range(a.repeat):
         per: dict[str, float] = defaultdict(float)
         for f in frames:
-            tick = [time.perf_counter()]
+            tick = [clock()]
 
             def lap(name):
-                now = time.perf_counter()
+                now = clock()
                 per[name] += 1e3 * (now - tick[0])
                 tick[0] = now
 
             masks = [seq.mask(n, f) for n in seq.names]
             lap("masks")
-            hull, ms = carve_frame(cams, masks, options, floor)
-            per["bounds"] += ms["bounds"]
-            per["carve"] += ms["carve"]
-            tick[0] = time.perf_counter()
+            hull, _ = carve_frame(cams, masks, options, floor)
+            lap("bounds + carve")
             pieces = supported_pieces(hull.occupancy, hull.grid, cams)
             lap("pieces")
             distance = SilhouetteDistance(cams, masks, True)

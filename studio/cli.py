@@ -7,15 +7,16 @@ import importlib
 import pkgutil
 import sys
 
+import studio.commands
+from calib.errors import InputError
 from studio.cliargs import Command, add_config_arguments, config_from_namespace
+from studio.console import get_console
 
 
 def discover_commands() -> list[Command]:
     """Every ``COMMANDS`` list in the modules of :mod:`studio.commands`, in name order."""
-    import studio.commands as pkg
-
     found: list[Command] = []
-    for mod in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
+    for mod in sorted(pkgutil.iter_modules(studio.commands.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"studio.commands.{mod.name}")
         found.extend(getattr(module, "COMMANDS", []))
     return found
@@ -55,9 +56,6 @@ def build_parser(commands: list[Command]) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from calib.errors import InputError
-    from studio.console import get_console
-
     parser = build_parser(discover_commands())
     ns = parser.parse_args(argv)
     cmd: Command | None = getattr(ns, "_command", None)

@@ -28,3 +28,15 @@ def progress(iterable, total: int | None = None, description: str = "working"):
 
     return track(iterable, total=total, description=description, console=get_console(),
                  transient=False)
+
+
+def table(title: str, columns, rows):
+    """A :class:`rich.table.Table` with ``columns`` and one row per tuple of text cells in ``rows``."""
+    from rich.table import Table
+
+    t = Table(title=title)
+    for col in columns:
+        t.add_column(col)
+    for row in rows:
+        t.add_row(*row)
+    return t

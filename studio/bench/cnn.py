@@ -7,11 +7,20 @@ device and thread count, so "fraction of peak" compares like with like.
 
 from __future__ import annotations
 
+import os
+import platform
 import time
+from pathlib import Path
 
 import numpy as np
 
+from calib.errors import InputError
+from calib.fileio import check_writable, write_json_atomic
+from calib.virtual import CanonicalFrame
+from reports.charts import pyplot, save_figure
+from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.model import ModelConfig, build_model, count_parameters, forward_flops
+from studio.console import info, progress
 
 
 def _sync(device: str):
@@ -74,11 +83,6 @@ def default_models() -> dict[str, ModelConfig]:
 
 def time_prior(n: int = 128, repeats: int = 10) -> dict:
     """ms per light of baseline (b)'s shadow (the ``prior`` input) for a body-sized mask at N."""
-    import time
-
-    from calib.virtual import CanonicalFrame
-    from studio.canonical.baseline_inflate import inflated_shadow
-
     yy, xx = np.mgrid[:n, :n] / n  # a standing figure: torso ellipse, head disc, two legs
     body = ((xx - 0.5) / 0.12) ** 2 + ((yy - 0.42) / 0.2) ** 2 <= 1
     body |= (xx - 0.5) ** 2 + (yy - 0.16) ** 2 <= 0.06 ** 2
@@ -95,8 +99,6 @@ def time_prior(n: int = 128, repeats: int = 10) -> dict:
 
 def run_bench(models: dict[str, ModelConfig], batches=(1, 8), device: str = "cpu", repeats: int = 10) -> dict:
     """Time every model at every batch size; returns a JSON-ready dict."""
-    from studio.console import progress
-
     peak = matmul_peak(device)
     rows = []
     jobs = [(name, cfg, b) for name, cfg in models.items() for b in batches]
@@ -111,8 +113,6 @@ def run_bench(models: dict[str, ModelConfig], batches=(1, 8), device: str = "cpu
 
 def bench_chart(result: dict, path) -> None:
     """Bar chart of ms/frame per model and batch size."""
-    from reports.charts import pyplot, save_figure
-
     plt = pyplot()
 
     rows = result["results"]
@@ -131,3 +131,35 @@ def bench_chart(result: dict, path) -> None:
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     save_figure(fig, path, dpi=120)
+
+
+def run_bench_cnn(out, batches=(1, 8), sizes=(128, 256), device: str = "cpu", threads: int = 2,
+                  repeats: int = 10, force: bool = False) -> dict:
+    """``studio bench cnn``: time the default models at ``sizes``, write ``out`` (JSON) and a PNG chart
+    beside it, and print a summary; returns the JSON-ready dict."""
+    import torch
+
+    out = Path(out)
+    check_writable(out, force)
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise InputError("--device cuda: no CUDA GPU is available here")
+    torch.set_num_threads(max(1, threads))
+    models = {k: v for k, v in default_models().items() if v.n in sizes}
+    if not models:
+        raise InputError(f"--sizes {sizes}: no benchmark models at these sizes (have 128, 256, 512)")
+    load_before = os.getloadavg()[0]
+    result = run_bench(models, tuple(batches), device, repeats)
+    result.update({"threads": threads, "machine": platform.processor() or platform.machine(),
+                   "torch": torch.__version__,
+                   "load_average_1min": [load_before, os.getloadavg()[0]], "cpu_count": os.cpu_count()})
+    write_json_atomic(out, result)
+    bench_chart(result, out.with_suffix(".png"))
+    info(f"matmul peak {result['matmul_peak_gflops']:.1f} GFLOP/s ({device}, {threads} threads; "
+         f"1-min load average {load_before:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
+    for r in result["results"]:
+        info(f"{r['model']:>20} batch {r['batch']}: {r['ms_per_frame']:7.2f} ms/frame, "
+             f"{r['achieved_gflops']:6.1f} GFLOP/s ({r['fraction_of_peak']:.0%} of peak), {r['params']:,} params")
+    for p in result["prior_cpu"]:
+        info(f"{'prior (baseline b)':>20} N = {p['n']}: {p['ms_per_light']:7.2f} ms/light on the CPU "
+             "(models trained with --prior add this per light)")
+    return result

@@ -9,21 +9,23 @@ degrees. The CNN predicts from that one camera's mask; the reference is the true
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from calib.errors import InputError
-from calib.fileio import write_image_atomic
+from calib.fileio import check_writable, write_image_atomic, write_json_atomic, write_text_atomic
 from calib.plane import Plane
 from recon.raster import rasterize_silhouette
 from reports.charts import theta_chart as chart
 from reports.metrics import binned_mean, defined_mean, dice, iou, root_errors, summarize
-from studio.bench.eval_split import METHODS
+from studio.bench.eval_split import METHODS, set_torch_threads
 from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
 from studio.canonical.canonicalize import canonical_mask
 from studio.canonical.light_sampling import appc_lights, floor_azimuth_axes
 from studio.canonical.predict import ShadowPredictor
-from studio.console import progress
+from studio.console import info, progress
 from studio.sequence import open_sequence
 
 
@@ -124,3 +126,43 @@ def theta_chart(result: dict, path, n_bins: int, methods=METHODS):
         series[m] = (b["mean"], b["std"])
     title = f"{result['character']}: {result['n_frames']} frames, cameras {', '.join(result['cameras'])}"
     return chart((edges[:-1] + edges[1:]) / 2, series, path, "IoU @ 0.5", title)
+
+
+def markdown_report(r: dict, n_lights: int) -> str:
+    """eval_sequence.md: the IoU and Dice table per method and the subject's g and h errors."""
+    s = r["summary_over_frames"]
+    lines = [f"# Canonical shadows on {r['character']} ({r['motion']}), {r['n_frames']} frames, "
+             f"cameras {', '.join(r['cameras'])}, {n_lights} lights per frame", "",
+             "| method | IoU@0.5 (mean ± std over frames) | Dice@0.5 |", "|---|---|---|"]
+    for m in METHODS:
+        lines.append(f"| {m} | {s[m + '_iou']['mean']:.3f} ± {s[m + '_iou']['std']:.3f} | "
+                     f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
+    g, h = r["subject"]["g_err_cm"], r["subject"]["h_err_pct"]
+    by_cam = ", ".join(f"{c} {v['mean']:.1f}" for c, v in r["subject"]["g_err_cm_by_camera"].items())
+    lines += ["", f"Subject from one camera: g error {g['mean']:.1f} ± {g['std']:.1f} cm (by camera: {by_cam}), "
+              f"|h error| {h['mean']:.1f} ± {h['std']:.1f} %."]
+    lines += ["", "`theta_iou.png`: IoU against the camera-light angle. `examples.png`: the middle frame, one row "
+              "per camera and light: the canonical mask, then cnn, baseline_a and baseline_b over the truth "
+              "(white both, red missed, cyan spurious)."]
+    return "\n".join(lines)
+
+
+def run_eval_sequence(checkpoint, seq_dir, out, cameras=None, n_lights: int = 6, limit: int = 0,
+                      device: str = "cpu", threads: int = 2, force: bool = False) -> dict:
+    """``studio eval`` on a synthetic sequence: eval_sequence.json, eval_sequence.md, theta_iou.png and
+    examples.png in ``out``."""
+    set_torch_threads(threads)
+    out = Path(out)
+    js, md = out / "eval_sequence.json", out / "eval_sequence.md"
+    chart_path, grid = out / "theta_iou.png", out / "examples.png"
+    for p in (js, md, chart_path, grid):
+        check_writable(p, force)
+    r, examples = evaluate_sequence(checkpoint, seq_dir, cameras or None, n_lights, limit=limit, device=device)
+    report = markdown_report(r, n_lights)
+    write_json_atomic(js, r)
+    write_text_atomic(md, report + "\n")
+    theta_chart(r, chart_path, n_lights)
+    example_grid(examples, grid)
+    info(report)
+    info(f"wrote {js}, {md}, {chart_path}, {grid}")
+    return r

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
-from calib.fileio import write_image_atomic
+from calib.fileio import check_writable, write_image_atomic, write_json_atomic, write_text_atomic
 from reports.charts import theta_chart as chart
 from reports.metrics import PAPER_THRESHOLDS, binned_mean, mask_scores, root_errors, summarize
 from studio.canonical.baseline_planar import planar_shadow
@@ -21,7 +21,7 @@ from studio.canonical.checkpoint import load_model
 from studio.canonical.data import dataset_config, entry_camera, entry_frame, inflated_split, load_split, unpack_masks
 from studio.canonical.inputs import batch_inputs, to_occupancy
 from studio.canonical.prior import attach_priors
-from studio.console import progress
+from studio.console import info, progress
 
 THETA_EDGES = np.arange(0, 181, 10)
 METHODS = ("cnn", "baseline_a", "baseline_b")
@@ -124,3 +124,34 @@ def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, ba
     result.update({"checkpoint": str(checkpoint), "data": str(data_root), "split": split_name,
                    "model": cfg.to_dict()})
     return result, preds, idx, split
+
+
+def set_torch_threads(threads: int) -> None:
+    """Let torch use ``threads`` CPU threads (at least 1)."""
+    import torch
+
+    torch.set_num_threads(max(1, threads))
+
+
+def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, batch_size: int = 16,
+                   device: str = "cpu", threads: int = 2, force: bool = False) -> dict:
+    """``studio eval`` on a dataset split: eval.json, eval.md, theta_dice.png and examples.png in ``out``."""
+    set_torch_threads(threads)
+    out = Path(out)
+    paths = {k: out / f for k, f in [("json", "eval.json"), ("md", "eval.md"),
+                                      ("chart", "theta_dice.png"), ("grid", "examples.png")]}
+    for p in paths.values():
+        check_writable(p, force)
+    result, preds, idx, split_data = evaluate(checkpoint, data, split, limit, batch_size, device)
+    table = markdown_table(result)
+    subj = result["subject"]
+    table += (f"\nSubject from one camera: g error {subj['g_err_cm']['mean']:.1f} ± "
+              f"{subj['g_err_cm']['std']:.1f} cm, |h error| {subj['h_err_pct']['mean']:.1f} ± "
+              f"{subj['h_err_pct']['std']:.1f} %.\n")
+    write_json_atomic(paths["json"], result)
+    write_text_atomic(paths["md"], f"# Canonical shadows, split {split!r} of {data}\n\n{table}")
+    theta_chart(result, paths["chart"])
+    example_grid(split_data, idx, preds, paths["grid"])
+    info(table)
+    info(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return result

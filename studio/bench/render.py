@@ -17,6 +17,7 @@ from studio.bench import standins
 from studio.console import info, progress
 from studio.render.layout import default_layout
 from studio.render.lights import LightSpec
+from studio.render.scene import ShadowScene
 
 
 def _inputs(frames: int, lights, n: int = 128):
@@ -34,8 +35,6 @@ def _inputs(frames: int, lights, n: int = 128):
 def run_bench_render(cfg) -> dict:
     """Time the preview renders ``cfg`` (:class:`studio.commands.bench_render.BenchRenderConfig`)
     asks for; write ``cfg.out`` (JSON) and the chart beside it; return the timings."""
-    from studio.render.scene import ShadowScene
-
     check_writable(cfg.out, cfg.force)
     key = LightSpec(position=(-1.5, -1.2, 3.5), name="key")
     fill = LightSpec(position=(2.0, -2.5, 3.0), name="fill")

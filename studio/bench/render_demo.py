@@ -17,9 +17,12 @@ from reports.metrics import iou
 from studio.bench import standins
 from studio.console import info
 from studio.render import contact, shadow_masks as sm
+from studio.render.composite import composite
+from studio.render.cycles import to_srgb8
 from studio.render.gobo import gobo_distance
 from studio.render.layout import default_layout
 from studio.render.lights import LightSpec
+from studio.render.scene import ShadowScene
 from studio.synth.characters import make_character
 from studio.synth.sequence import subject_truth
 
@@ -39,8 +42,6 @@ def _label(img, text):
 
 def _figure_scene(camera, light, samples, n=256, mesh=None, g=G, h=H):
     """A scene with ``mesh`` ((V, 3) world, (F, 3)) standing at g, default the stand-in figure."""
-    from studio.render.scene import ShadowScene
-
     frame = CanonicalFrame(g, h, n=n)
     v, f = mesh if mesh is not None else standins.standing_figure(G, H, facing_deg=-60)
     tex = {light.name: canonical_shadow(v, f, frame, light.L)}
@@ -52,9 +53,6 @@ def _figure_scene(camera, light, samples, n=256, mesh=None, g=G, h=H):
 
 def hard_vs_soft(out: Path, width: int = 320, samples: int = 32, radius: float = 0.12) -> dict:
     """Canonical-gobo renders: hard point light, soft sphere light, soft area light, side by side."""
-    from studio.render.composite import composite
-    from studio.render.cycles import to_srgb8
-
     cam = Camera.look_at([0.9, -3.2, 1.5], [0.5, 0.6, 0.6], image_size=(width, width * 3 // 4), fov_deg=60)
     mask = rasterize_silhouette(*standins.standing_figure(G, H, facing_deg=-60), cam).astype(np.uint8) * 255
     tiles, times = [], {}
@@ -71,9 +69,6 @@ def hard_vs_soft(out: Path, width: int = 320, samples: int = 32, radius: float =
 def contact_shadows(out: Path, width: int = 320, samples: int = 32, character: str = "CesiumMan",
                     frame_index: int = 0) -> dict:
     """Close-up on the feet of a synthetic character: its true mesh's own shadow vs the gobo."""
-    from studio.render.composite import composite
-    from studio.render.cycles import to_srgb8
-
     ch = make_character(character)
     v, f = ch.vertices(frame_index), ch.faces
     g, h = subject_truth(v, f, Plane.floor())

@@ -11,8 +11,14 @@ from pathlib import Path
 import numpy as np
 
 from calib.camera import Camera
+from calib.errors import InputError
 from calib.plane import Plane
 from calib.virtual import DEFAULT_PAD, CanonicalFrame
+from studio.canonical.baseline_inflate import inflated_shadow
+from studio.canonical.canonicalize import canonical_mask, estimate_subject
+from studio.canonical.checkpoint import load_model
+from studio.canonical.illumination import light_geometry
+from studio.canonical.inputs import live_inputs, to_occupancy
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "shadow_cnn_128.pt"
@@ -41,9 +47,6 @@ class ShadowPredictor:
     """A loaded CNN; ``predict`` canonicalises a mask and predicts the shadow for each light."""
 
     def __init__(self, checkpoint=None, device: str = "cpu", pad: float = DEFAULT_PAD):
-        from calib.errors import InputError
-        from studio.canonical.checkpoint import load_model
-
         path = Path(checkpoint) if checkpoint else DEFAULT_WEIGHTS
         if not path.is_file():
             raise InputError(f"{path}: CNN weights not found" + (
@@ -59,10 +62,6 @@ class ShadowPredictor:
                 source: str = "mask") -> CanonicalPrediction:
         """(H, W) mask of ``camera`` and ``lights`` (K, 3) world -> canonical shadows."""
         import torch
-
-        from studio.canonical.canonicalize import canonical_mask, estimate_subject
-        from studio.canonical.illumination import light_geometry
-        from studio.canonical.inputs import live_inputs, to_occupancy
 
         floor = floor or Plane.floor()
         est = estimate_subject(mask, camera, floor, up, source=source)
@@ -81,6 +80,4 @@ class ShadowPredictor:
         """Baseline (b)'s shadow for models that read it (``cfg.prior``), else None."""
         if not self.cfg.prior:
             return None
-        from studio.canonical.baseline_inflate import inflated_shadow
-
         return inflated_shadow(canon, camera.center, frame, light)

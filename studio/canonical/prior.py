@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from calib.fileio import atomic_path
 from studio.canonical.baseline_inflate import THICKNESS
 from studio.canonical.data import Split, inflated_split
+from studio.console import progress
 
 
 def entry_priors(split: Split, idx, pad: float, thickness: float = THICKNESS) -> np.ndarray:
@@ -46,9 +48,6 @@ def _cached(path, digest: str, thickness: float):
 
 def attach_priors(split, pad: float, thickness: float = THICKNESS) -> None:
     """Put every entry's packed prior in ``split.arrays["prior"]``, computing missing shards' once."""
-    from calib.fileio import atomic_path
-    from studio.console import progress
-
     shard = split.arrays["shard"]
     ids = np.unique(shard)
     parts = []

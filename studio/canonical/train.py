@@ -14,9 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
-from studio.canonical.checkpoint import read_checkpoint, save_checkpoint
+from calib.fileio import check_writable
+from studio.canonical.checkpoint import describe_difference, read_checkpoint, save_checkpoint
 from studio.canonical.data import concat_splits, dataset_config, load_split
+from studio.canonical.inputs import batch_inputs
 from studio.canonical.model import ModelConfig, build_model
+from studio.canonical.prior import attach_priors
+from studio.console import info, progress
 
 
 @dataclass
@@ -85,8 +89,6 @@ def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str,
     """Mean L1 loss of ``model`` over entries ``idx`` of ``split`` (no gradients)."""
     import torch
 
-    from studio.canonical.inputs import batch_inputs
-
     model.eval()
     total, count = 0.0, 0
     with torch.no_grad():
@@ -106,8 +108,6 @@ def _load_train(data_roots, cfg: ModelConfig, s: TrainSettings):
         if split.n != cfg.n:
             raise InputError(f"{root}: dataset is N = {split.n} but the model is N = {cfg.n}")
         if cfg.prior:
-            from studio.canonical.prior import attach_priors
-
             attach_priors(split, dataset_config(root)["pad"])
         splits.append(split)
     split = concat_splits(splits)
@@ -118,12 +118,8 @@ def _load_train(data_roots, cfg: ModelConfig, s: TrainSettings):
 
 
 def _resume(path, model, opt, cfg: ModelConfig, s: TrainSettings) -> TrainState:
-    from studio.console import info
-
     blob = read_checkpoint(path)
     if blob["config"] != cfg:
-        from studio.canonical.checkpoint import describe_difference
-
         raise InputError(f"{path}: cannot resume, the checkpoint's architecture differs "
                          f"({describe_difference(blob['config'], cfg)})")
     model.load_state_dict(blob["state_dict"])
@@ -148,9 +144,6 @@ def _init_weights(path, model, cfg: ModelConfig) -> None:
     computing exactly what the checkpoint did.
     """
     from dataclasses import replace
-
-    from studio.canonical.checkpoint import describe_difference
-    from studio.console import info
 
     blob = read_checkpoint(path)
     old = blob["config"]
@@ -178,8 +171,6 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
     ``resume`` continues from ``<out stem>.last.pt`` if it exists; otherwise ``init`` (a
     checkpoint path) gives the starting weights.
     """
-    from studio.console import info
-
     torch = _torch_setup(s)
     data_roots = [data_roots] if isinstance(data_roots, (str, Path)) else list(data_roots)
     dcfg = _common_config(data_roots)
@@ -249,9 +240,6 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
     """One pass over ``tr_idx`` in a seeded random order; returns the mean training L1."""
     import torch
 
-    from studio.canonical.inputs import batch_inputs
-    from studio.console import progress
-
     rng = np.random.default_rng([s.seed, state.epoch])
     order = rng.permutation(tr_idx)
     if s.epoch_size:
@@ -272,3 +260,21 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
         state.step += 1
         total += float(loss.detach()) * len(b)
     return total / max(sum(len(b) for b in batches), 1)
+
+
+def run_train(cfg) -> TrainState:
+    """``studio train``: the model and settings that ``cfg`` asks for (the command's fields), then :func:`train`."""
+    if not cfg.resume:
+        check_writable(cfg.out, cfg.force)
+    n = load_split(cfg.data[0], "train", keys=("theta",)).n
+    try:
+        mcfg = ModelConfig(n=n, in_channels=(3 if cfg.illumination == "light+camera" else 2) + cfg.prior,
+                           base_channels=cfg.base_channels, latent_channels=cfg.latent_channels,
+                           n_down=cfg.n_down, latent_kernel=cfg.latent_kernel, separable=cfg.separable,
+                           skips=cfg.skips, illumination=cfg.illumination, prior=cfg.prior)
+    except ValueError as e:
+        raise InputError(f"train: {e}") from None
+    settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,
+                             max_train=cfg.max_train, max_steps=cfg.max_steps, max_minutes=cfg.max_minutes,
+                             epoch_size=cfg.epoch_size, seed=cfg.seed, device=cfg.device, threads=cfg.threads)
+    return train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume, init=cfg.init)

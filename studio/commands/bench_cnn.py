@@ -1,4 +1,5 @@
-"""``studio bench cnn``: inference ms/frame at N = 128 and 256, batch 1 and 8, and GFLOP/s vs the matmul peak."""
+"""``studio bench cnn``: inference ms/frame at N = 128 and 256, batch 1 and 8, and GFLOP/s vs the matmul peak;
+an adapter over :mod:`studio.bench.cnn`."""
 
 from __future__ import annotations
 
@@ -19,39 +20,10 @@ class BenchCnnConfig:
     force: bool = arg("overwrite existing outputs", default=False)
 
 
-def run(cfg: BenchCnnConfig) -> None:
-    import os
-    import platform
+def run(cfg: BenchCnnConfig) -> dict:
+    from studio.bench.cnn import run_bench_cnn
 
-    import torch
-
-    from calib.errors import InputError
-    from calib.fileio import check_writable, write_json_atomic
-    from studio.bench.cnn import bench_chart, default_models, run_bench
-    from studio.console import info
-
-    check_writable(cfg.out, cfg.force)
-    if cfg.device.startswith("cuda") and not torch.cuda.is_available():
-        raise InputError("--device cuda: no CUDA GPU is available here")
-    torch.set_num_threads(max(1, cfg.threads))
-    models = {k: v for k, v in default_models().items() if v.n in cfg.sizes}
-    if not models:
-        raise InputError(f"--sizes {cfg.sizes}: no benchmark models at these sizes (have 128, 256, 512)")
-    load_before = os.getloadavg()[0]
-    result = run_bench(models, tuple(cfg.batches), cfg.device, cfg.repeats)
-    result.update({"threads": cfg.threads, "machine": platform.processor() or platform.machine(),
-                   "torch": torch.__version__,
-                   "load_average_1min": [load_before, os.getloadavg()[0]], "cpu_count": os.cpu_count()})
-    write_json_atomic(cfg.out, result)
-    bench_chart(result, cfg.out.with_suffix(".png"))
-    info(f"matmul peak {result['matmul_peak_gflops']:.1f} GFLOP/s ({cfg.device}, {cfg.threads} threads; "
-         f"1-min load average {load_before:.1f} -> {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
-    for r in result["results"]:
-        info(f"{r['model']:>20} batch {r['batch']}: {r['ms_per_frame']:7.2f} ms/frame, "
-             f"{r['achieved_gflops']:6.1f} GFLOP/s ({r['fraction_of_peak']:.0%} of peak), {r['params']:,} params")
-    for p in result["prior_cpu"]:
-        info(f"{'prior (baseline b)':>20} N = {p['n']}: {p['ms_per_light']:7.2f} ms/light on the CPU "
-             "(models trained with --prior add this per light)")
+    return run_bench_cnn(cfg.out, cfg.batches, cfg.sizes, cfg.device, cfg.threads, cfg.repeats, cfg.force)
 
 
 COMMANDS = [Command(("bench", "cnn"), BenchCnnConfig, run, help="time CNN inference per frame (CPU or GPU)")]

@@ -1,4 +1,5 @@
-"""``studio calib ...``: import calibrations into calib.json, calibrate from ChArUco images, show one."""
+"""``studio calib ...``: import calibrations into calib.json, calibrate from ChArUco images, show one;
+adapters over the importers and :mod:`calib.workflow`."""
 
 from __future__ import annotations
 
@@ -9,13 +10,10 @@ from studio.cliargs import Command, arg
 
 
 def _save(rig, out: Path, force: bool, source) -> None:
-    from calib.fileio import check_writable
-    from calib.io import save_calib
+    from calib.workflow import save_rig
     from studio.console import info
 
-    check_writable(out, force)
-    save_calib(rig, out, force=True)
-    info(f"wrote {out}: {len(rig)} cameras from {source}")
+    save_rig(rig, out, force, source, info)
 
 
 @dataclass
@@ -81,26 +79,11 @@ class CharucoConfig:
 
 
 def run_charuco(cfg: CharucoConfig) -> None:
-    from calib.charuco import BoardSpec, calibrate_charuco_folder
-    from calib.errors import InputError
-    from calib.fileio import check_writable
+    from calib.workflow import calibrate_charuco_to
     from studio.console import info, progress, warn
 
-    check_writable(cfg.out, cfg.force)
-    if len(cfg.squares) != 2:
-        raise InputError(f"--squares takes two numbers (columns rows), got {cfg.squares}")
-    spec = BoardSpec(tuple(cfg.squares), cfg.square, cfg.marker, cfg.dictionary)
-    result = calibrate_charuco_folder(cfg.images_dir, spec, reference=cfg.reference or None,
-                                      fix_k3=not cfg.k3, tangential=cfg.tangential,
-                                      board_on_floor=cfg.board_on_floor, progress=progress)
-    for name, cal in result.cameras.items():
-        skipped = result.skipped.get(name, [])
-        info(f"{name}: {len(cal.detections)} board views, intrinsic RMS {cal.rms:.3f} px"
-             + (f", board not found in {len(skipped)} ({', '.join(skipped[:5])})" if skipped else ""))
-    info(f"world = the board at instant {result.reference!r}; joint RMS {result.rms:.3f} px")
-    if result.rms > 1.0:
-        warn(f"reprojection RMS {result.rms:.2f} px is high: check the board size and the image pairing")
-    _save(result.rig, cfg.out, True, cfg.images_dir)
+    calibrate_charuco_to(cfg.images_dir, cfg.out, cfg.squares, cfg.square, cfg.marker, cfg.dictionary,
+                         cfg.reference, cfg.board_on_floor, cfg.k3, cfg.tangential, cfg.force, progress, info, warn)
 
 
 @dataclass
@@ -115,23 +98,10 @@ class BoardConfig:
 
 
 def run_board(cfg: BoardConfig) -> None:
-    import numpy as np
-
-    from calib.charuco import BoardSpec
-    from calib.charuco_synth import board_texture
-    from calib.errors import InputError
-    from calib.fileio import check_writable, write_image_atomic
+    from calib.workflow import write_board
     from studio.console import info
 
-    check_writable(cfg.out, cfg.force)
-    if len(cfg.squares) != 2 or cfg.dpi <= 0:
-        raise InputError("--squares takes two numbers (columns rows) and --dpi must be positive")
-    spec = BoardSpec(tuple(cfg.squares), cfg.square, cfg.marker, cfg.dictionary)
-    img = board_texture(spec, px_per_m=cfg.dpi / 0.0254, margin_m=0.01)
-    write_image_atomic(cfg.out, np.repeat(img[:, :, None], 3, axis=2), force=True)
-    w, h = spec.size_m
-    info(f"wrote {cfg.out}: {img.shape[1]}x{img.shape[0]} px; print at {cfg.dpi} dpi so the squares "
-         f"measure {cfg.square * 1000:g} mm (board {w * 1000:g} x {h * 1000:g} mm)")
+    write_board(cfg.out, cfg.squares, cfg.square, cfg.marker, cfg.dictionary, cfg.dpi, cfg.force, info)
 
 
 @dataclass
@@ -140,26 +110,13 @@ class ShowConfig:
 
 
 def run_show(cfg: ShowConfig) -> None:
-    from rich.table import Table
-
     from calib.io import load_calib
-    from studio.console import get_console
+    from calib.workflow import RIG_COLUMNS, floor_text, rig_rows
+    from studio.console import get_console, table
 
     rig = load_calib(cfg.calib)
-    table = Table(title=f"{cfg.calib}: {len(rig)} cameras")
-    for col in ("camera", "size", "fx", "fy", "cx", "cy", "distortion", "centre (m)", "hfov"):
-        table.add_column(col)
-    for cam in rig.cameras.values():
-        import math
-
-        K, c = cam.K, cam.center
-        hfov = math.degrees(2 * math.atan(cam.width / (2 * K[0, 0])))
-        table.add_row(cam.name, f"{cam.width}x{cam.height}", f"{K[0, 0]:.1f}", f"{K[1, 1]:.1f}",
-                      f"{K[0, 2]:.1f}", f"{K[1, 2]:.1f}", "yes" if cam.has_distortion else "no",
-                      f"({c[0]:.3f}, {c[1]:.3f}, {c[2]:.3f})", f"{hfov:.1f}")
-    get_console().print(table)
-    floor = "unknown" if rig.floor is None else f"normal {rig.floor.normal.round(4).tolist()}, offset {rig.floor.offset:.4f}"
-    get_console().print(f"floor: {floor}")
+    get_console().print(table(f"{cfg.calib}: {len(rig)} cameras", RIG_COLUMNS, rig_rows(rig)))
+    get_console().print(floor_text(rig))
 
 
 COMMANDS = [

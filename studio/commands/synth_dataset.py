@@ -1,11 +1,11 @@
-"""``studio synth dataset OUT --n N``: training data for the canonical CNN (MakeHuman bodies, BVH motions)."""
+"""``studio synth dataset OUT --n N``: training data for the canonical CNN (MakeHuman bodies, BVH motions);
+an adapter over :mod:`studio.synth.dataset`."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
 
-from calib.errors import InputError
 from studio.cliargs import Command, arg
 
 
@@ -29,23 +29,10 @@ class SynthDatasetConfig:
     force: bool = arg("regenerate shards that already exist", default=False)
 
 
-def run(cfg: SynthDatasetConfig) -> None:
-    from studio.console import info
-    from studio.synth.dataset import DatasetConfig, MakeHumanSource, generate_dataset
+def run(cfg: SynthDatasetConfig) -> dict:
+    from studio.synth.dataset import run_synth_dataset
 
-    if not 0.0 <= cfg.reshape_fraction <= 1.0:
-        raise InputError(f"synth dataset: --reshape-fraction {cfg.reshape_fraction} is outside [0, 1]")
-    if cfg.n < 1 or cfg.size % 8 or len(cfg.image_size) != 2 or cfg.shard_size < 1:
-        raise InputError("synth dataset: need --n >= 1, --size a multiple of 8, --image-size W H, "
-                         "--shard-size >= 1")
-    n_test = cfg.n // 10 if cfg.n_test < 0 else cfg.n_test
-    dcfg = DatasetConfig(n=cfg.size, pad=cfg.pad, image_size=tuple(cfg.image_size), shard_size=cfg.shard_size,
-                         seed=cfg.seed, reshape_fraction=cfg.reshape_fraction,
-                         test_bodies=tuple(cfg.test_bodies), test_motions=tuple(cfg.test_motions))
-    desc = generate_dataset(cfg.out, MakeHumanSource(), dcfg, cfg.n, max(n_test, 1), force=cfg.force,
-                            workers=cfg.workers)
-    for name, d in desc["splits"].items():
-        info(f"{name}: {d['n']} entries, bodies {', '.join(d['bodies'])}; motions {', '.join(d['motions'])}")
+    return run_synth_dataset(cfg)
 
 
 COMMANDS = [Command(("synth", "dataset"), SynthDatasetConfig, run,

@@ -1,4 +1,5 @@
-"""``studio train DATA --out CKPT``: train the canonical shadow CNN on a ``studio synth dataset`` folder."""
+"""``studio train DATA --out CKPT``: train the canonical shadow CNN on a ``studio synth dataset`` folder;
+an adapter over :mod:`studio.canonical.train`."""
 
 from __future__ import annotations
 
@@ -40,27 +41,10 @@ class TrainConfig:
     force: bool = arg("start over even if the checkpoint exists", default=False)
 
 
-def run(cfg: TrainConfig) -> None:
-    from calib.errors import InputError
-    from calib.fileio import check_writable
-    from studio.canonical.model import ModelConfig
-    from studio.canonical.train import TrainSettings, train
-    from studio.canonical.data import load_split
+def run(cfg: TrainConfig):
+    from studio.canonical.train import run_train
 
-    if not cfg.resume:
-        check_writable(cfg.out, cfg.force)
-    n = load_split(cfg.data[0], "train", keys=("theta",)).n
-    try:
-        mcfg = ModelConfig(n=n, in_channels=(3 if cfg.illumination == "light+camera" else 2) + cfg.prior,
-                           base_channels=cfg.base_channels, latent_channels=cfg.latent_channels,
-                           n_down=cfg.n_down, latent_kernel=cfg.latent_kernel, separable=cfg.separable,
-                           skips=cfg.skips, illumination=cfg.illumination, prior=cfg.prior)
-    except ValueError as e:
-        raise InputError(f"train: {e}") from None
-    settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,
-                             max_train=cfg.max_train, max_steps=cfg.max_steps, max_minutes=cfg.max_minutes, epoch_size=cfg.epoch_size,
-                             seed=cfg.seed, device=cfg.device, threads=cfg.threads)
-    train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume, init=cfg.init)
+    return run_train(cfg)
 
 
 COMMANDS = [Command(("train",), TrainConfig, run, help="train the canonical shadow CNN (L1, Adam, early stopping)")]

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from studio.render.bpyutil import quiet_stdout
+
 
 def configure_cycles(scene, samples: int, denoise: bool, seed: int = 0, threads: int = 0,
                      max_bounces: int = 4) -> None:
@@ -72,8 +74,6 @@ def render_array(scene, path: Path | None = None) -> np.ndarray:
         path = Path(tmp)
     try:
         r.filepath = str(path)
-        from studio.render.bpyutil import quiet_stdout
-
         with quiet_stdout():  # Blender prints a 'Saved: ...' line per render
             bpy.ops.render.render(write_still=True, scene=scene.name)
         return read_exr(path)

@@ -20,6 +20,8 @@ import numpy as np
 
 from calib.fileio import check_writable, write_image_atomic
 from calib.virtual import CanonicalFrame
+from studio.render.bpyutil import diffuse_material, mesh_object
+from studio.render.gobo import shadow_only
 from studio.render.lights import LightSpec
 
 
@@ -65,9 +67,6 @@ def _image_sequence(path: Path, first: int, count: int, node) -> None:
 def export_blend(path, ss, frames: list[ExportFrame], force: bool = False) -> Path:
     """Write ``ss``'s scene animated over ``frames`` to ``path`` (.blend) and its textures beside it."""
     import bpy
-
-    from studio.render.bpyutil import diffuse_material, mesh_object
-    from studio.render.gobo import shadow_only
 
     path = check_writable(Path(path), force).resolve()
     tex_dir = path.parent / f"{path.stem}_textures"

@@ -14,6 +14,7 @@ import numpy as np
 
 from calib.errors import InputError
 from calib.virtual import CanonicalFrame
+from studio.render.bpyutil import link, node_tree_of, set_mesh_data
 
 # the unit quad in texture order (top-left, top-right, bottom-right, bottom-left) and its UVs
 QUAD = np.array([[-0.5, 0.5, 0], [0.5, 0.5, 0], [0.5, -0.5, 0], [-0.5, -0.5, 0]], float)
@@ -63,8 +64,6 @@ def gobo_material(name: str, image):
     """Transparent where the texture is 0, opaque (black) where it is 1; linear interpolation."""
     import bpy
 
-    from studio.render.bpyutil import node_tree_of
-
     mat = bpy.data.materials.new(name)
     nt = node_tree_of(mat)
     nt.nodes.clear()
@@ -97,8 +96,6 @@ def shadow_only(obj) -> None:
 def new_gobo(scene, name: str, n: int, collection=None):
     """A gobo object (unit quad with UVs, shadow-only) with its own N x N float image."""
     import bpy
-
-    from studio.render.bpyutil import link, set_mesh_data
 
     image = bpy.data.images.new(f"{name}_texture", n, n, alpha=True, float_buffer=True)
     image.colorspace_settings.name = "Non-Color"

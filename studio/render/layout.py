@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
+from calib.fileio import read_json
 from studio.console import warn
 
 BUNNY_PATH = Path(__file__).resolve().parents[1] / "assets" / "bunny" / "bunny.ply"
@@ -127,8 +128,6 @@ def _vec(value, n: int, what: str, path) -> tuple:
 
 def load_layout(path, base: Layout) -> Layout:
     """``base`` with the parts that the ``scene.json`` at ``path`` gives replaced (see module doc)."""
-    from calib.fileio import read_json
-
     path = Path(path)
     data = read_json(path, "scene file")
     if not isinstance(data, dict):

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
+from calib.fileio import read_json
 
 KINDS = ("point", "sphere", "area")
 # irradiance target: power = EXPOSURE * distance^2 gives the floor near the subject a pixel
@@ -65,8 +66,6 @@ class LightSpec:
 
 def load_lights(path) -> list[LightSpec]:
     """The lights of a ``lights.json`` (module doc); InputError naming the file on bad input."""
-    from calib.fileio import read_json
-
     path = Path(path)
     data = read_json(path, "lights file")
     items = data.get("lights") if isinstance(data, dict) else data

@@ -25,8 +25,13 @@ import numpy as np
 from calib.camera import Camera
 from calib.errors import InputError
 from calib.virtual import CanonicalFrame
+from studio.render import bpyutil, cycles
+from studio.render.blender_camera import apply_camera
+from studio.render.bpyutil import set_mesh_data
+from studio.render.cycles import render_array
+from studio.render.gobo import new_gobo, shadow_only, update_gobo
 from studio.render.layout import Layout, receivers
-from studio.render.lights import LightSpec
+from studio.render.lights import LightSpec, new_light_object, update_light_object
 
 VARIANTS = ("none", "hull", "canonical", "temporal")
 MULTI_LIGHT = ("superpose", "link")
@@ -53,11 +58,6 @@ class ShadowScene:
                  samples: int = 16, denoise: bool = True, seed: int = 0, texture_size: int = 128,
                  multi_light: str = "superpose", threads: int = 0):
         import bpy
-
-        from studio.render import bpyutil, cycles
-        from studio.render.blender_camera import apply_camera
-        from studio.render.gobo import new_gobo, shadow_only
-        from studio.render.lights import new_light_object
 
         if not lights:
             raise InputError("render: at least one light is needed")
@@ -90,8 +90,6 @@ class ShadowScene:
 
     # ----- per-frame updates ------------------------------------------------
     def _place_light(self, obj, spec: LightSpec, target) -> None:
-        from studio.render.lights import update_light_object
-
         update_light_object(obj, spec, target)
 
     def _setup_linking(self) -> None:
@@ -126,9 +124,6 @@ class ShadowScene:
         ``textures`` maps light names to (N, N) canonical shadows on ``frame``'s plane for
         that light; ``hull`` is ((V, 3) float world, (F, 3) int) or None.
         """
-        from studio.render.bpyutil import set_mesh_data
-        from studio.render.gobo import update_gobo
-
         if lights is not None:
             self.set_lights(lights)
         self.state.frame = frame
@@ -169,8 +164,6 @@ class ShadowScene:
 
         With several lights in ``superpose`` mode, one render per light, added.
         """
-        from studio.render.cycles import render_array
-
         t0 = time.perf_counter()
         n = len(self.lights)
         if n == 1 or self.multi_light == "link" or variant in ("none", "hull"):
@@ -187,8 +180,6 @@ class ShadowScene:
 
     def render_layers(self, variant: str) -> list[np.ndarray]:
         """One (H, W, 4) float32 linear render per light, each light (and its gobo) alone."""
-        from studio.render.cycles import render_array
-
         out = []
         for i in range(len(self.lights)):
             self.set_variant(variant, only_light=i)

@@ -7,6 +7,7 @@ Names: a shipped glTF character (``CesiumMan``, ``RobotExpressive``), a path to 
 from __future__ import annotations
 
 from calib.errors import InputError
+from studio.synth.gltf import GLTF_ASSETS, GltfCharacter
 
 MAKEHUMAN_PREFIX = "makehuman:"
 MAKEHUMAN_DEFAULT_MOTION = "cmu_35_01_walk"  # a level walk
@@ -14,8 +15,6 @@ MAKEHUMAN_DEFAULT_MOTION = "cmu_35_01_walk"  # a level walk
 
 def character_choices() -> list[str]:
     """The names ``make_character`` accepts, for help texts and errors."""
-    from studio.synth.gltf import GLTF_ASSETS
-
     return [*GLTF_ASSETS, f"{MAKEHUMAN_PREFIX}<body_id>", "<file>.glb"]
 
 
@@ -38,6 +37,5 @@ def make_character(name: str, motion: str | None = None):
     """The character called ``name`` playing ``motion`` (None: its default motion)."""
     if name.lower().startswith(MAKEHUMAN_PREFIX):
         return _makehuman(name[len(MAKEHUMAN_PREFIX):], motion)
-    from studio.synth.gltf import GltfCharacter
 
     return GltfCharacter(name, motion)

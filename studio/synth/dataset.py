@@ -29,8 +29,13 @@ from calib.fileio import atomic_path, write_json_atomic
 from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from recon.raster import rasterize_silhouette
+from studio.canonical.canonicalize import canonical_mask, estimate_subject
 from studio.canonical.data import DATASET_VERSION, SPLIT_CODES, pack_entries, shard_path
+from studio.canonical.illumination import illumination_channels, light_geometry
 from studio.canonical.light_sampling import appc_lights
+from studio.console import info, progress
+from studio.synth.makehuman import MakeHumanCharacter, body_ids, body_params, motion_names
+from studio.synth.makehuman.proportions import sample_proportions
 from studio.synth.sequence import subject_truth
 
 
@@ -66,19 +71,12 @@ class MakeHumanSource:
         self.perturb_deg = perturb_deg
 
     def body_ids(self) -> list[str]:
-        from studio.synth.makehuman import body_ids
-
         return list(body_ids())
 
     def motion_names(self) -> list[str]:
-        from studio.synth.makehuman import motion_names
-
         return list(motion_names())
 
     def _build(self, body_id: str, motion: str, variant: int):
-        from studio.synth.makehuman import MakeHumanCharacter, body_params
-        from studio.synth.makehuman.proportions import sample_proportions
-
         props = sample_proportions(np.random.default_rng(variant)) if variant else None
         return MakeHumanCharacter(body_params(body_id), motion, proportions=props)
 
@@ -151,9 +149,6 @@ def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig, truth=No
 
     ``truth``: the pose's (g, h) from :func:`studio.synth.sequence.subject_truth`, when already known.
     """
-    from studio.canonical.canonicalize import canonical_mask, estimate_subject
-    from studio.canonical.illumination import illumination_channels, light_geometry
-
     image = rasterize_silhouette(verts, faces, camera)
     if image.sum() < 50 or _touches_border(image):
         return None
@@ -267,8 +262,6 @@ def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: 
 
     ``workers`` > 1 generates shards in parallel processes (MakeHuman source only).
     """
-    from studio.console import info, progress
-
     out = Path(out)
     bodies = split_ids(source.body_ids(), cfg.test_bodies, 5)
     motions = split_ids(source.motion_names(), cfg.test_motions, 3)
@@ -301,4 +294,24 @@ def generate_dataset(out, source: CharacterSource, cfg: DatasetConfig, n_train: 
     if made:
         info(f"generated {made} entries in {dt:.1f} s ({made / dt:.1f} entries/s)")
     desc["entries_per_s"] = made / dt if made else None
+    return desc
+
+
+def run_synth_dataset(cfg) -> dict:
+    """``studio synth dataset``: check ``cfg`` (the command's fields: out, n, n_test, size, image_size, pad,
+    shard_size, seed, test_bodies, test_motions, reshape_fraction, workers, force), generate the MakeHuman
+    dataset and print one line per split; returns the dataset description."""
+    if not 0.0 <= cfg.reshape_fraction <= 1.0:
+        raise InputError(f"synth dataset: --reshape-fraction {cfg.reshape_fraction} is outside [0, 1]")
+    if cfg.n < 1 or cfg.size % 8 or len(cfg.image_size) != 2 or cfg.shard_size < 1:
+        raise InputError("synth dataset: need --n >= 1, --size a multiple of 8, --image-size W H, "
+                         "--shard-size >= 1")
+    n_test = cfg.n // 10 if cfg.n_test < 0 else cfg.n_test
+    dcfg = DatasetConfig(n=cfg.size, pad=cfg.pad, image_size=tuple(cfg.image_size), shard_size=cfg.shard_size,
+                         seed=cfg.seed, reshape_fraction=cfg.reshape_fraction,
+                         test_bodies=tuple(cfg.test_bodies), test_motions=tuple(cfg.test_motions))
+    desc = generate_dataset(cfg.out, MakeHumanSource(), dcfg, cfg.n, max(n_test, 1), force=cfg.force,
+                            workers=cfg.workers)
+    for name, d in desc["splits"].items():
+        info(f"{name}: {d['n']} entries, bodies {', '.join(d['bodies'])}; motions {', '.join(d['motions'])}")
     return desc

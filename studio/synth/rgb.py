@@ -24,6 +24,9 @@ import numpy as np
 
 from calib.camera import Camera
 from calib.plane import Plane
+from studio.render.blender_camera import apply_camera
+from studio.render.bpyutil import diffuse_material, mesh_object, quiet_stdout
+from studio.render.cycles import configure_cycles, render_array, to_srgb8
 
 FLOOR_SIZE = 30.0  # metres, side of the floor quad
 FLOOR_COLOR = (0.55, 0.55, 0.55)
@@ -45,9 +48,6 @@ class RgbRenderer:
 
     def __init__(self, character, cameras: list[Camera], samples: int = 8, floor: Plane | None = None,
                  seed: int = 0, threads: int = 0):
-        from studio.render.cycles import configure_cycles
-        from studio.render.bpyutil import quiet_stdout
-
         self.character = character
         self.cameras = list(cameras)
         self._owns_scene = hasattr(character, "pose_blender") and hasattr(character, "scene")
@@ -60,8 +60,6 @@ class RgbRenderer:
 
     def _proxy_scene(self):
         import bpy
-
-        from studio.render.bpyutil import diffuse_material, mesh_object
 
         scene = bpy.data.scenes.new(f"studio:rgb:{self.character.name}")
         verts = self.character.vertices(0)
@@ -82,10 +80,6 @@ class RgbRenderer:
 
     def render(self) -> dict[str, np.ndarray]:
         """Render the current pose: camera name -> (H, W, 3) uint8 sRGB image."""
-        from studio.render.blender_camera import apply_camera
-        from studio.render.cycles import render_array, to_srgb8
-        from studio.render.bpyutil import quiet_stdout
-
         out = {}
         for cam in self.cameras:
             ideal, offset = ideal_cover(cam)
@@ -153,8 +147,6 @@ def _add_studio(scene, floor: Plane) -> None:
     """A light-grey floor quad on ``floor``, a soft sun and a grey-blue world, added to ``scene``."""
     import bpy
     from mathutils import Euler, Matrix, Vector
-
-    from studio.render.bpyutil import diffuse_material, mesh_object
 
     half = FLOOR_SIZE / 2
     quad = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]], float)

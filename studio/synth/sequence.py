@@ -32,8 +32,13 @@ from calib.fileio import check_writable, write_image_atomic, write_json_atomic
 from calib.io import Rig, save_calib
 from calib.plane import Plane
 from recon.mesh import Mesh, write_ply
+from recon.raster import rasterize_silhouette
 from recon.subject import CONTACT_TOL, mesh_root
+from studio.cliargs import parse_size
+from studio.console import info, progress, warn
 from studio.synth.characters import make_character
+from studio.synth.consistency import reprojection_iou
+from studio.synth.rgb import RgbRenderer
 from studio.synth.ring import RingSpec, ring_rig
 
 FRAMING_FRAMES = 64  # frames sampled to frame the cameras on the subject
@@ -133,8 +138,6 @@ def write_sequence(out, character, spec: SequenceSpec = SequenceSpec(), force: b
 
 
 def _write_all(root: Path, character, spec: SequenceSpec) -> dict:
-    from studio.console import info
-
     t0 = time.perf_counter()
     rig = ring_rig(spec.ring, framing_points(character, spec.frames), spec.seed)
     missing = [n for n in spec.rgb_cameras if n not in rig.cameras]
@@ -145,8 +148,6 @@ def _write_all(root: Path, character, spec: SequenceSpec) -> dict:
         info(f"{character.name}/{character.motion} has {character.n_frames} frames; looping it for {spec.frames}")
     renderer = None
     if spec.rgb_cameras:
-        from studio.synth.rgb import RgbRenderer
-
         renderer = RgbRenderer(character, [rig[n] for n in spec.rgb_cameras], samples=spec.samples,
                                floor=rig.floor_or_default(), seed=spec.seed)
     timings = {"setup": time.perf_counter() - t0, "masks": 0.0, "rgb": 0.0, "truth": 0.0}
@@ -158,9 +159,6 @@ def _write_all(root: Path, character, spec: SequenceSpec) -> dict:
 
 
 def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings: dict) -> list[dict]:
-    from recon.raster import rasterize_silhouette
-    from studio.console import progress, warn
-
     floor = rig.floor_or_default()
     subjects = []
     for i in progress(range(frames), total=frames, description=f"synth {character.name}"):
@@ -198,3 +196,48 @@ def _write_metadata(root: Path, character, rig: Rig, spec: SequenceSpec, subject
         "image_size": list(spec.ring.image_size), "rgb_cameras": list(spec.rgb_cameras),
         "samples": spec.samples, "generator": "studio synth sequence",
         "timings_s": {k: round(v, 3) for k, v in timings.items()}})
+
+
+def _range(values, name: str) -> tuple[float, float]:
+    if len(values) != 2:
+        raise InputError(f"--{name}: expected MIN MAX, got {len(values)} values")
+    return float(values[0]), float(values[1])
+
+
+def sequence_spec(cfg) -> SequenceSpec:
+    """The :class:`SequenceSpec` that a ``studio synth sequence`` config asks for (any object with
+    its fields: cameras, radius, height, layout, size, distortion, frames, seed, rgb_cameras, samples)."""
+    rgb = () if [c.lower() for c in cfg.rgb_cameras] == ["none"] else tuple(cfg.rgb_cameras)
+    if cfg.samples < 1:
+        raise InputError(f"--samples must be at least 1, got {cfg.samples}")
+    ring = RingSpec(n=cfg.cameras, radius=_range(cfg.radius, "radius"), height=_range(cfg.height, "height"),
+                    layout=cfg.layout, image_size=parse_size(cfg.size), distortion=cfg.distortion)
+    return SequenceSpec(frames=cfg.frames, ring=ring, seed=cfg.seed, rgb_cameras=rgb, samples=cfg.samples)
+
+
+def run_synth_sequence(cfg) -> dict:
+    """``studio synth sequence``: write the sequence ``cfg`` asks for (its fields as :func:`sequence_spec`, and
+    out, character, motion, check, force), print a summary; :func:`write_sequence`'s summary, with
+    ``"iou"`` (:func:`check_reprojection`) when ``cfg.check``."""
+    spec = sequence_spec(cfg)
+    check_writable(cfg.out, cfg.force)  # fail before the slow set-up
+    character = make_character(cfg.character, cfg.motion)
+    summary = write_sequence(cfg.out, character, spec, force=cfg.force)
+    t = summary["timings_s"]
+    info(f"wrote {cfg.out}: {spec.frames} frames x {len(summary['cameras'])} cameras "
+         f"{spec.ring.image_size[0]}x{spec.ring.image_size[1]}, RGB for {', '.join(spec.rgb_cameras) or 'none'}; "
+         f"{t['total']:.1f} s (masks {t['masks']:.1f} s, RGB {t['rgb']:.1f} s, truth {t['truth']:.1f} s)")
+    if cfg.check:
+        summary["iou"] = check_reprojection(cfg.out)
+    return summary
+
+
+def check_reprojection(out: Path) -> dict[str, float]:
+    """Re-project the truth meshes of the sequence at ``out``: the worst frame's mask IoU per camera (printed,
+    with a warning below 0.99)."""
+    worst = {name: float(v.min()) for name, v in reprojection_iou(out).items()}
+    info("re-projection IoU (worst frame) per camera: "
+         + ", ".join(f"{n} {v:.4f}" for n, v in worst.items()))
+    if min(worst.values()) < 0.99:
+        warn(f"re-projection IoU below 0.99 (worst {min(worst.values()):.4f})")
+    return worst
