@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from calib.fileio import check_writable, write_json_atomic, write_text_atomic
+from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
 from studio.console import info, warn
 from studio.pipeline.cnn_stage import CnnFrame, run_cnn_stage
 from studio.pipeline.hull_stage import HullConfig, HullFrame, run_hull_stage
@@ -54,8 +55,6 @@ class ProcessOptions:
 
 
 def _load_predictor(checkpoint):
-    from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
-
     if checkpoint is None and not DEFAULT_WEIGHTS.is_file():
         warn(f"no shipped CNN weights at {DEFAULT_WEIGHTS}: the CNN stage is skipped (pass --checkpoint)")
         return None

@@ -24,8 +24,14 @@ from calib.virtual import CanonicalFrame
 from reports.metrics import iou
 from studio.console import info, progress
 from studio.pipeline.scene import Scene
+from studio.render import shadow_masks as sm
+from studio.render.blender_camera import blender_intrinsics, distort_render
+from studio.render.composite import composite
+from studio.render.cycles import to_srgb8
+from studio.render.gobo import gobo_distance
 from studio.render.layout import default_layout, load_layout, receivers
 from studio.render.presets import Quality
+from studio.render.scene import VARIANTS, ShadowScene
 
 GOBO_VARIANTS = ("canonical", "temporal")
 
@@ -58,9 +64,6 @@ class FrameShadows:
 
 def check_render(scene: Scene, cfg: RenderConfig) -> None:
     """Refuse what the renderer cannot do before any stage runs (e.g. a skewed lens)."""
-    from studio.render.blender_camera import blender_intrinsics
-    from studio.render.scene import VARIANTS
-
     if scene.mono is None:
         raise InputError("render: no camera to render from")
     if not scene.lights:
@@ -88,7 +91,6 @@ def _layout(scene: Scene, cfg: RenderConfig, first: FrameShadows, camera):
 def build_shadow_scene(scene: Scene, cfg: RenderConfig, first: FrameShadows):
     """The Blender scene (:class:`studio.render.scene.ShadowScene`) of the render camera, the layout
     around ``first`` frame's subject, and the scene's lights."""
-    from studio.render.scene import ShadowScene
 
     camera = cfg.quality.render_camera(scene.seq.rig[scene.mono])
     layout = _layout(scene, cfg, first, camera)
@@ -123,9 +125,6 @@ def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameSh
 def _render_frame(scene, cfg, ss, camera, layout, f: int, shadows: FrameShadows, out: Path) -> dict:
     import cv2
 
-    from studio.render.blender_camera import distort_render
-    from studio.render.composite import composite
-    from studio.render.cycles import to_srgb8
 
     rec = {"frame": f, "seconds": {}, "update_seconds": 0.0}
     mask = scene.seq.mask(scene.mono, f).astype(np.uint8) * 255
@@ -152,9 +151,6 @@ def _render_frame(scene, cfg, ss, camera, layout, f: int, shadows: FrameShadows,
 
 def _masks(scene: Scene, camera, layout, f: int, shadows: FrameShadows, out: Path) -> dict:
     """Write scene-space shadow masks; IoU of each gobo variant against the hull, per light and receiver."""
-    from studio.render import shadow_masks as sm
-    from studio.render.gobo import gobo_distance
-
     recv = receivers(layout)
     hits = sm.cast_receivers(camera, recv)
     pts = hits.points.reshape(-1, 3)

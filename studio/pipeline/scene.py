@@ -20,7 +20,8 @@ from calib.plane import Plane
 from calib.similarity import Similarity, metres_per_unit, rotation_between
 from recon.frame import HullOptions, carve_frame
 from recon.subject import estimate_floor, lowest_point, ring_up
-from studio.console import info, progress
+from studio.canonical.canonicalize import estimate_subject
+from studio.console import info, progress, warn
 from studio.pipeline.lights import default_light, light_names
 from studio.render.lights import LightSpec
 from studio.sequence import open_sequence
@@ -184,8 +185,6 @@ def _mono_frames(seq, mono, frames) -> tuple[list[int], dict[int, str]]:
     if len(skipped) == len(frames):
         raise InputError(f"{seq.root}: camera {mono!r} has an empty mask in every requested frame")
     if skipped:
-        from studio.console import warn
-
         warn(f"{len(skipped)} frame(s) have an empty mask in {mono} and are skipped: {sorted(skipped)[:10]}")
     return [f for f in frames if f not in skipped], skipped
 
@@ -196,8 +195,6 @@ def _floor(seq, names, frames, outside) -> tuple[Plane, str, bool]:
         return seq.rig.floor, "floor from calib.json", False
     cams = [seq.rig[n] for n in names]
     if len(cams) < 2:
-        from studio.console import warn
-
         how = "floor z = 0 assumed: calib.json gives none, and one camera cannot estimate it"
         warn(how)
         return Plane(seq.rig.up, 0.0), how, False
@@ -246,8 +243,6 @@ def _lights(requested, to_world: Similarity, seq, mono, frames) -> list[LightSpe
                 for s in requested]
     if mono is None:
         return []
-    from studio.canonical.canonicalize import estimate_subject
-
     cam = seq.rig[mono]
     est = estimate_subject(seq.mask(mono, frames[0]), cam, Plane.floor(), source=f"{mono} frame {frames[0]}")
     L = default_light(est.g, cam, Scene.up)
