@@ -5,8 +5,10 @@ hands and feet float free of its limbs), so "keep the largest component" throws 
 parts away. A *ghost* (phantom volume: a region inside every silhouette cone that holds
 no real part) is never needed by the silhouettes: in every camera it projects inside
 the silhouette, which the real parts' hulls already cover. So a piece is kept when, in
-at least one camera, a good share of its projection is covered by no other piece
-(``UNIQUE_SHARE``); the largest piece is always kept, and crumbs of fewer than
+at least one camera, a good share of its projection *inside that camera's image* is
+covered by no other piece (``UNIQUE_SHARE``). What falls outside an image is support from
+nothing: a camera that cannot see a piece cannot vouch for it, so a phantom slab kept by
+``outside="keep"`` is not kept because it projects outside the images; the largest piece is always kept, and crumbs of fewer than
 ``MIN_VOXELS`` voxels are dropped.
 
 Projections are made of the pieces' surface voxel centres, binned on a coarse pixel grid
@@ -18,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from calib.camera import Camera
 from recon.grid import Grid
@@ -48,8 +51,6 @@ class Pieces:
 
 def _label(occupancy):
     """(nx, ny, nz) bool -> (labels int32 (0 = empty, 1.. = pieces by decreasing size), sizes largest first)."""
-    from scipy import ndimage
-
     occupancy = np.asarray(occupancy, bool)
     full = np.zeros(occupancy.shape, np.int32)
     box = _box(occupancy)
@@ -107,7 +108,8 @@ def unique_shares(labels, n: int, grid: Grid, cameras: list[Camera]) -> np.ndarr
     shares = np.zeros((n, len(cameras)))
     for c, cam in enumerate(cameras):
         u, v, z = project_points(cam, pts)
-        ok = z > 1e-6
+        with np.errstate(invalid="ignore"):  # only what the camera sees supports a piece
+            ok = (z > 1e-6) & (u >= -0.5) & (u <= cam.width - 0.5) & (v >= -0.5) & (v <= cam.height - 0.5)
         px = grid.voxel_size * cam.K[0, 0] / np.median(z[ok]) if ok.any() else 1.0
         b = max(2.0, 2.0 * px)
         cols = int(np.ceil(cam.width / b)) + 2

@@ -7,7 +7,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import fast_simplification
 import numpy as np
+from scipy import ndimage
+from scipy.sparse import csr_matrix
+from skimage import measure
 
 from calib.errors import InputError
 from calib.fileio import atomic_path
@@ -49,7 +53,6 @@ class Mesh:
 
 def largest_component(occupancy) -> np.ndarray:
     """(nx, ny, nz) bool -> the same with only its largest 26-connected component."""
-    from scipy import ndimage
 
     labels, n = ndimage.label(occupancy, structure=np.ones((3, 3, 3), bool))
     if n <= 1:
@@ -86,7 +89,6 @@ def marching_cubes(occupancy, grid: Grid, distance=None) -> Mesh:
     with it (callable (N, 3) world -> (N,) signed metres, e.g. :class:`recon.surface.SilhouetteDistance`)
     it lies where that distance is zero, within the same voxels (:func:`recon.surface.surface_field`).
     """
-    from skimage import measure
 
     if not np.any(occupancy):
         raise InputError("meshing: the hull is empty")
@@ -110,7 +112,6 @@ def umbrella_operator(faces, n_vertices: int):
     lead to, each once, as trimesh's ``laplacian_calculation(equal_weight=True)``; a vertex without
     neighbours has an empty row.
     """
-    from scipy.sparse import csr_matrix
 
     f = np.asarray(faces, np.int64).reshape(-1, 3)
     src, dst = f.ravel(), f[:, [1, 2, 0]].ravel()
@@ -145,7 +146,6 @@ def decimate(mesh: Mesh, budget: int) -> Mesh:
     to at most ``budget`` triangles; unchanged when already within it."""
     if budget <= 0 or mesh.n_faces <= budget:
         return mesh
-    import fast_simplification
 
     v, f = fast_simplification.simplify(np.ascontiguousarray(mesh.vertices, np.float64),
                                         np.ascontiguousarray(mesh.faces, np.int32),
@@ -190,8 +190,12 @@ def write_ply(path, mesh: Mesh, force: bool = True):
 def read_ply(path) -> Mesh:
     """Read a triangle mesh (PLY or any format trimesh knows); one-line error when unreadable.
 
-    The project's one mesh reader (hulls, truth meshes).
+    The project's one mesh reader (hulls, truth meshes). Files in the layout that
+    :func:`ply_bytes` writes are read directly with numpy; anything else goes through trimesh.
     """
+    mesh = _read_own_ply(path)
+    if mesh is not None:
+        return mesh
     import trimesh
 
     try:
@@ -201,6 +205,35 @@ def read_ply(path) -> Mesh:
     if len(tm.faces) == 0:
         raise InputError(f"{path}: the mesh has no triangles")
     return Mesh(np.asarray(tm.vertices, float), np.asarray(tm.faces, np.int64))
+
+
+def _read_own_ply(path) -> Mesh | None:
+    """The mesh of a PLY in :func:`ply_bytes`'s exact layout, or None for any other file."""
+    try:
+        data = open(path, "rb").read()
+    except OSError as e:
+        raise InputError(f"{path}: cannot read the mesh ({e.strerror})") from None
+    end = data.find(b"end_header\n")
+    if not data.startswith(b"ply\n") or end < 0:
+        return None
+    header = data[:end].decode("ascii", "replace").rstrip("\n").split("\n")
+    lines = [ln for ln in header if not ln.startswith("comment")]
+    try:
+        nv, nf = int(lines[2].split()[2]), int(lines[6].split()[2])
+    except (IndexError, ValueError):
+        return None
+    if lines != _ply_header(nv, nf).split("\n")[:-2]:
+        return None  # another layout (ASCII, doubles, normals, ...): let trimesh read it
+    body = np.frombuffer(data, np.uint8, offset=end + 11)
+    if body.size != 12 * nv + 13 * nf:
+        raise InputError(f"{path}: the mesh file is truncated or has extra bytes")
+    v = np.frombuffer(body[:12 * nv].tobytes(), "<f4").reshape(nv, 3).astype(float)
+    rows = np.frombuffer(body[12 * nv:].tobytes(), dtype=[("n", "u1"), ("idx", "<i4", (3,))])
+    if nf == 0:
+        raise InputError(f"{path}: the mesh has no triangles")
+    if np.any(rows["n"] != 3) or rows["idx"].min() < 0 or rows["idx"].max() >= nv:
+        raise InputError(f"{path}: the mesh has a face that is not a triangle of its vertices")
+    return Mesh(v, rows["idx"].astype(np.int64))
 
 
 def ply_bytes(vertices, faces) -> bytes:
@@ -214,7 +247,10 @@ def ply_bytes(vertices, faces) -> bytes:
     f = np.asarray(faces, np.int64).reshape(-1, 3)
     rows = np.empty(len(f), dtype=[("n", "u1"), ("idx", "<i4", (3,))])
     rows["n"], rows["idx"] = 3, f
-    header = ("ply\nformat binary_little_endian 1.0\n"
-              f"element vertex {len(v)}\nproperty float x\nproperty float y\nproperty float z\n"
-              f"element face {len(f)}\nproperty list uchar int vertex_indices\nend_header\n")
-    return header.encode("ascii") + v.tobytes() + rows.tobytes()
+    return _ply_header(len(v), len(f)).encode("ascii") + v.tobytes() + rows.tobytes()
+
+
+def _ply_header(n_vertices: int, n_faces: int) -> str:
+    return ("ply\nformat binary_little_endian 1.0\n"
+            f"element vertex {n_vertices}\nproperty float x\nproperty float y\nproperty float z\n"
+            f"element face {n_faces}\nproperty list uchar int vertex_indices\nend_header\n")

@@ -12,6 +12,7 @@ camera's image or behind it get the outside policy's value.
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from calib.camera import Camera
 from calib.plane import Plane
@@ -71,8 +72,6 @@ class HullTest:
         The occupancy is dilated by a voxel only over the box the points fall in (a thin slab at the
         feet, for :func:`recon.subject.contact_point`), not over the whole grid.
         """
-        from scipy import ndimage
-
         dims = np.array(self.occ.shape)
         idx = self.grid.index_of(pts)
         inside = np.all((idx >= 0) & (idx < dims), axis=1)

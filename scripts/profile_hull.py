@@ -1,10 +1,11 @@
 """Profile the hull (recon) stage per frame, piece by piece, as ``studio recon`` / ``studio process`` run it.
 
     python scripts/profile_hull.py SEQ_DIR [--lights x y z ...] [--resolution 128] [--texture-size 128]
-                                   [--repeat 2] [--frames 0 1 2]
+                                   [--repeat 2] [--frames 0 1 2] [--cpu]
 
-Prints a table: piece, ms per frame (the fastest of ``--repeat`` passes), and the one-off pieces
-(imports, the floor estimate, the resolution probe) both in ms and spread per frame. It uses only
+Prints a table: piece, ms per frame (the fastest of ``--repeat`` passes, and the first pass: what one
+run pays, with lazy imports and first calls), then the one-off pieces (the floor estimate, the
+resolution probe, the imports) in ms and spread per frame, and the heavy modules the stage loaded. It uses only
 public functions of ``recon/`` and ``studio.sequence`` and mirrors the steps of the recon stage:
 
     masks -> [floor: coarse hulls, once] -> [resolution probe: one coarse hull, once]

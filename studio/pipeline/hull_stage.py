@@ -155,7 +155,7 @@ def hull_frame(scene: Scene, plan: HullPlan, f: int, masks) -> HullFrame:
               "voxel_size": r.hull.grid.voxel_size, "n_voxels": r.hull.n_voxels,
               "pieces_kept": int(sum(r.pieces.kept)), "voxels_dropped": r.pieces.dropped_voxels,
               "triangles": mesh.n_faces, "ms": ms}
-    outside = dict(zip(scene.hull_cameras, outside_report(r.hull, cams).values()))
+    outside = dict(zip(scene.hull_cameras, outside_report(r.hull, cams, max_points=5000).values()))
     return HullFrame(f, mesh, r.g, r.h, frame, shadows, record, outside)
 
 

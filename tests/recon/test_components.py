@@ -46,3 +46,16 @@ def test_surface_of_a_box():
     occ = np.zeros((6, 6, 6), bool)
     occ[1:5, 1:5, 1:5] = True
     assert surface(occ).sum() == 4 ** 3 - 2 ** 3
+
+
+def test_a_piece_only_outside_an_image_is_not_supported_by_that_camera():
+    """A slab that one camera sees nowhere (it lies outside its image) gets no support from it:
+    with ``outside="keep"`` such a phantom would otherwise count as seen by nobody else."""
+    grid = Grid.from_box([-0.8, -0.8, -0.4], [0.8, 0.8, 2.4], voxel_size=0.02)
+    body, phantom = ((0, 0, 0), 0.3), ((0, 0, 2.0), 0.25)
+    occ = balls(grid, [body, phantom])
+    # a narrow camera that sees the body only; the phantom projects above its image
+    cams = [Camera.look_at((3.0, 0, 0), (0, 0, 0), image_size=(160, 120), fov_deg=20, name="narrow")]
+    assert not cams[0].in_image(cams[0].project(np.array([[0.0, 0.0, 2.0]])))[0]
+    pieces = supported_pieces(occ, grid, cams)
+    assert pieces.kept == [True, False]

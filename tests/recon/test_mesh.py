@@ -55,3 +55,18 @@ def test_read_ply_names_a_bad_file(tmp_path):
     bad.write_text("garbage")
     with pytest.raises(InputError, match=f"{bad}: "):
         read_ply(bad)
+
+
+def test_read_ply_reads_other_layouts_through_trimesh_and_refuses_a_truncated_file(tmp_path):
+    import trimesh
+
+    from calib.errors import InputError
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    f = np.array([[0, 1, 2], [0, 1, 3], [1, 2, 3], [0, 2, 3]])
+    trimesh.Trimesh(v, f, process=False).export(tmp_path / "ascii.ply", encoding="ascii")
+    back = read_ply(tmp_path / "ascii.ply")
+    assert np.allclose(back.vertices, v) and np.array_equal(back.faces, f)
+    (tmp_path / "cut.ply").write_bytes(ply_bytes(v, f)[:-5])
+    with pytest.raises(InputError, match="truncated"):
+        read_ply(tmp_path / "cut.ply")
