@@ -3,10 +3,12 @@
 # and the project with its dependencies (torch pinned to the CPU build on this disk).
 set -euo pipefail
 cd "$(dirname "$0")"
-if ! ldconfig -p 2>/dev/null | grep -q libusb-1.0; then
-  # open3d fails to import without libusb-1.0
+APT=()
+ldconfig -p 2>/dev/null | grep -q libusb-1.0 || APT+=(libusb-1.0-0)  # open3d fails to import without it
+command -v chromium >/dev/null 2>&1 || APT+=(chromium)  # tests/reports/test_report_browser.py opens report.html
+if [ ${#APT[@]} -gt 0 ]; then
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq libusb-1.0-0 >/dev/null
+  $SUDO apt-get update -qq && $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${APT[@]}" >/dev/null
 fi
 PY=${PYTHON:-python3.11}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv

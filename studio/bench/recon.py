@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
-from calib.fileio import check_writable, write_json_atomic
+from calib.fileio import check_writable
 from calib.virtual import CanonicalFrame
 from recon.bounds import frustum_bounds
 from recon.carve import carve
@@ -24,6 +24,7 @@ from recon.grid import Grid
 from reports.charts import pyplot, save_figure
 from reports.metrics import iou
 from studio.bench.open3d_reference import open3d_carve
+from studio.bench.publish import publish
 from studio.bench.recon_accuracy import OVERLAY_COLOURS, score_frame, shadow_overlay, shadow_scores, summarize
 from studio.canonical.light_sampling import appc_lights
 from studio.cliargs import parse_size
@@ -127,15 +128,7 @@ def run_bench_recon(cfg: BenchReconConfig) -> dict:
                                                         [("frames", cfg.frames), ("size", cfg.size)]),
            "sequence": str(cfg.seq) if cfg.seq else f"synthetic {cfg.character}, {max(cfg.cameras)}-camera ring",
            "image_size": list(seq.rig[seq.names[0]].image_size), "frames": len(frames), "results": results}
-    return _publish(cfg.out, doc, _speed_chart)
-
-
-def _publish(out, doc: dict, chart) -> dict:
-    """Write the bench's JSON to ``out`` and its chart beside it (same name, .png)."""
-    write_json_atomic(out, doc)
-    chart(doc["results"], out.with_suffix(".png"))
-    info(f"wrote {out} and {out.with_suffix('.png')}")
-    return doc
+    return publish(cfg.out, doc, _speed_chart)
 
 
 def _speed_chart(results, path):
@@ -288,7 +281,7 @@ def run_bench_accuracy(cfg: BenchAccuracyConfig) -> dict:
            "lights": "paper App. C: 2-5 m from the hip horizontally, 1.75-3.5 m above the floor, uniform azimuth",
            "resolution": cfg.resolution, "texture_size": cfg.texture_size, "results": results,
            "summary_over_rings": summarize_rings(results)}
-    return _publish(cfg.out, doc, _accuracy_chart)
+    return publish(cfg.out, doc, _accuracy_chart)
 
 
 def _accuracy_chart(results, path):

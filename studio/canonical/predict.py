@@ -59,13 +59,21 @@ class ShadowPredictor:
         return self.cfg.n
 
     def predict(self, mask, camera: Camera, lights, floor: Plane | None = None, up=None,
-                source: str = "mask") -> CanonicalPrediction:
-        """(H, W) mask of ``camera`` and ``lights`` (K, 3) world -> canonical shadows."""
+                source: str = "mask", frame: CanonicalFrame | None = None) -> CanonicalPrediction:
+        """(H, W) mask of ``camera`` and ``lights`` (K, 3) world -> canonical shadows.
+
+        The canonical frame comes from the mask's own g and h (``estimate_subject``), or is
+        ``frame`` when given (e.g. a smoothed root track); its N and pad must be the model's.
+        """
         import torch
 
         floor = floor or Plane.floor()
-        est = estimate_subject(mask, camera, floor, up, source=source)
-        frame = CanonicalFrame(est.g, est.h, n=self.n, pad=self.pad, up=floor.normal if up is None else up)
+        if frame is None:
+            est = estimate_subject(mask, camera, floor, up, source=source)
+            frame = CanonicalFrame(est.g, est.h, n=self.n, pad=self.pad, up=floor.normal if up is None else up)
+        elif (frame.n, frame.pad) != (self.n, self.pad):
+            raise InputError(f"{source}: canonical frame has N {frame.n}, pad {frame.pad}; the model needs "
+                             f"N {self.n}, pad {self.pad}")
         canon = canonical_mask(mask, camera, frame)
         lights = np.asarray(lights, float).reshape(-1, 3)
         geoms = [light_geometry(L, camera.center, frame.center, frame.up) for L in lights]

@@ -21,6 +21,9 @@ class ProcessConfig:
     units: Literal["m", "dm", "cm", "mm"] | None = arg("the calibration's length unit "
                                                        "(default: calib.json's 'units', else m)", default=None)
     checkpoint: Path | None = arg("CNN checkpoint (default: the shipped weights)", default=None)
+    temporal: list[str] = arg("temporal smoothing of the CNN's shadows, each scored: none, ema[:alpha=0.5], "
+                              "median[:window=5], flow[:window=5,sigma=1.5] (several may be given)",
+                              default_factory=lambda: ["none"])
     resolution: int = arg("voxel grid R (R^3-equivalent) for the hull; 0 derives it from the outputs", default=128)
     outside: Literal["keep", "carve"] = arg("hull voxels outside a camera's image: keep (that camera "
                                             "cannot tell) or carve", default="keep")
@@ -44,7 +47,7 @@ def run_process_command(cfg: ProcessConfig) -> None:
                            lights=parse_lights(cfg.lights), frames=cfg.frames, units=cfg.units, outside=cfg.outside)
     run_process(ProcessOptions(scene=request, out=Path(out), hull=HullConfig(resolution=cfg.resolution,
                                                                              outside=cfg.outside),
-                               checkpoint=cfg.checkpoint, render=cfg.render, preset=cfg.preset,
+                               checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render, preset=cfg.preset,
                                width=cfg.width, samples=cfg.samples, force=cfg.force))
 
 

@@ -1,10 +1,10 @@
-"""The CNN stage: the monocular camera's masks -> CNN canonical shadows per light, in memory.
+"""The CNN stage: the monocular camera's masks -> canonical shadows per light, in memory.
 
-:func:`cnn_frame` predicts one frame; :func:`run_cnn_stage` maps it over the scene's frames
-and writes the outputs::
+:func:`cnn_frame` predicts one frame with the CNN, and with baselines (a) and (b) on the same
+canonical frame; :func:`run_cnn_stage` maps it over the scene's frames and writes the outputs::
 
     <light>/000000.png   # soft occupancy, 255 = occluder, on the frame's canonical plane for that light
-    frames.json          # per frame the canonical frame (CalibFrame.to_dict, calibration frame and
+    frames.json          # per frame the canonical frame (CanonicalFrame.to_dict, calibration frame and
                          # unit) and, per light, its plane (eye, normal); the internal-world frame too
 """
 
@@ -18,22 +18,25 @@ import numpy as np
 
 from calib.fileio import write_image_atomic, write_json_atomic
 from calib.virtual import CanonicalFrame
+from studio.canonical.baseline_inflate import inflated_shadow
+from studio.canonical.baseline_planar import planar_shadow
 from studio.console import progress
 from studio.pipeline.scene import Scene
 
 
+BASELINES = ("baseline_a", "baseline_b")
+
+
 @dataclass(eq=False)
-class CnnFrame:
-    """One frame's CNN output, internal world.
+class Prediction:
+    """One method's canonical shadows of one frame, internal world.
 
     Attributes:
-        frame: the frame index.
-        canonical: the canonical frame from the monocular camera's own g and h.
+        canonical: the canonical frame the shadows live on.
         shadows: (K, N, N) float in [0, 1], one per scene light, on ``canonical``'s plane for it.
-        ms: milliseconds for canonicalisation + inference.
+        ms: milliseconds this method took for the frame.
     """
 
-    frame: int
     canonical: CanonicalFrame
     shadows: np.ndarray
     ms: float
@@ -43,40 +46,56 @@ class CnnFrame:
         return np.round(self.shadows * 255).astype(np.uint8)
 
 
-def cnn_frame(scene: Scene, predictor, f: int) -> CnnFrame:
-    """The CNN's canonical shadows of frame ``f`` from the monocular camera alone."""
+def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None = None) -> dict[str, Prediction]:
+    """Frame ``f`` from the monocular camera alone: method -> :class:`Prediction` for the CNN and
+    baselines (a) (planar) and (b) (inflated), all on the CNN's canonical frame (the camera's own
+    g and h, or ``canonical`` when given, e.g. from a smoothed root track)."""
     t = time.perf_counter()
     camera = scene.seq.rig[scene.mono]
-    pred = predictor.predict(scene.seq.mask(scene.mono, f), camera, scene.light_positions, floor=scene.floor,
-                             up=scene.up, source=f"{scene.mono} frame {f}")
-    return CnnFrame(f, pred.frame, pred.shadows, 1e3 * (time.perf_counter() - t))
+    mask = scene.seq.mask(scene.mono, f)
+    pred = predictor.predict(mask, camera, scene.light_positions, floor=scene.floor, up=scene.up,
+                             source=f"{scene.mono} frame {f}", frame=canonical)
+    out = {"cnn": Prediction(pred.frame, pred.shadows, 1e3 * (time.perf_counter() - t))}
+    t = time.perf_counter()
+    a = np.array([planar_shadow(mask, camera, pred.frame, L) for L in scene.light_positions])
+    out["baseline_a"] = Prediction(pred.frame, a, 1e3 * (time.perf_counter() - t))
+    t = time.perf_counter()
+    b = np.array([inflated_shadow(pred.canonical_mask, camera.center, pred.frame, L) for L in scene.light_positions])
+    out["baseline_b"] = Prediction(pred.frame, b, 1e3 * (time.perf_counter() - t))
+    return out
 
 
-def run_cnn_stage(scene: Scene, predictor, out: Path | None = None) -> dict[int, CnnFrame]:
-    """Every frame of the scene through the CNN; writes ``out`` (module docstring) when given."""
-    results: dict[int, CnnFrame] = {}
+def run_cnn_stage(scene: Scene, predictor, out: Path | None = None) -> dict[int, dict[str, Prediction]]:
+    """Every frame of the scene: frame -> method -> Prediction (:func:`cnn_frame`); writes ``out``
+    (module docstring, the CNN's textures) when given."""
+    results: dict[int, dict[str, Prediction]] = {}
     for f in progress(scene.frames, total=len(scene.frames), description=f"CNN shadows ({scene.mono})"):
-        results[f] = r = cnn_frame(scene, predictor, f)
+        results[f] = cnn_frame(scene, predictor, f)
         if out is not None:
-            for name, tex in zip(scene.light_names, r.textures()):
-                write_image_atomic(out / name / f"{f:06d}.png", tex, force=True)
+            write_textures(scene, out, f, results[f]["cnn"])
     if out is not None:
-        write_json_atomic(out / "frames.json", frames_json(scene, predictor, results), force=True)
+        write_frames_json(scene, out, {f: r["cnn"] for f, r in results.items()}, predictor)
     return results
 
 
-def frames_json(scene: Scene, predictor, results: dict[int, CnnFrame]) -> dict:
+def write_textures(scene: Scene, out: Path, f: int, pred: Prediction) -> None:
+    """``out/<light>/000000.png``: one prediction's textures (255 = occluder)."""
+    for name, tex in zip(scene.light_names, pred.textures()):
+        write_image_atomic(out / name / f"{f:06d}.png", tex, force=True)
+
+
+def write_frames_json(scene: Scene, out: Path, preds: dict[int, Prediction], predictor=None) -> None:
     """frames.json: each frame's canonical frame and per-light planes, in the user's frame and internally."""
     back = scene.to_world.inverse()
     user_lights = back.points(scene.light_positions).reshape(-1, 3)
 
-    def entry(r: CnnFrame) -> dict:
+    def entry(f: int, r: Prediction) -> dict:
         c = r.canonical
         user = CanonicalFrame(back.points(c.g), back.length(c.h), n=c.n, pad=c.pad, up=back.directions(c.up))
-        return {"frame": r.frame, "ms": round(r.ms, 2), "canonical": user.to_dict(),
-                "canonical_internal": c.to_dict(),
+        return {"frame": f, "ms": round(r.ms, 2), "canonical": user.to_dict(), "canonical_internal": c.to_dict(),
                 "planes": {n: user.to_dict(L) for n, L in zip(scene.light_names, user_lights)}}
 
-    return {"camera": scene.mono, "checkpoint": str(predictor.path), "pad": predictor.pad, "n": predictor.n,
-            "units": scene.units, "world_from_user": scene.to_world.to_dict(), "lights": scene.light_names,
-            "frames": [entry(r) for r in results.values()]}
+    meta = {} if predictor is None else {"checkpoint": str(predictor.path), "pad": predictor.pad, "n": predictor.n}
+    write_json_atomic(out / "frames.json", {
+        "camera": scene.mono, **meta, "units": scene.units, "world_from_user": scene.to_world.to_dict(),
+        "lights": scene.light_names, "frames": [entry(f, r) for f, r in preds.items()]}, force=True)

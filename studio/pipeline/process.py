@@ -8,7 +8,9 @@ hand-over):
 1. ``recon/``   the multi-camera visual hull per frame, the ground-truth baseline
    (:mod:`studio.pipeline.hull_stage`).
 2. ``cnn/``     the CNN's canonical shadow per frame and light, from the monocular
-   camera's mask only (:mod:`studio.pipeline.cnn_stage`).
+   camera's mask only, with baselines (a) and (b) beside it (:mod:`studio.pipeline.cnn_stage`);
+   ``temporal/`` the CNN on a smoothed root track and each ``--temporal`` smoother
+   (:mod:`studio.pipeline.temporal_stage`).
 3. ``scores.json`` / ``scores.csv``  per-frame canonical IoU and Dice of the CNN against
    the hull (and against the truth on synthetic sequences), g and h errors, flicker,
    stage timings (:mod:`studio.pipeline.scores`).
@@ -25,14 +27,17 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from calib.fileio import check_writable, write_json_atomic, write_text_atomic
 from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
 from studio.console import info, warn
-from studio.pipeline.cnn_stage import CnnFrame, run_cnn_stage
+from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.hull_stage import HullConfig, HullFrame, run_hull_stage
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
 from studio.pipeline.scores import score_sequence, scores_csv
+from studio.pipeline.temporal_stage import parse_specs, run_temporal_stage
 from studio.render.presets import quality
 
 
@@ -47,6 +52,7 @@ class ProcessOptions:
     out: Path
     hull: HullConfig = field(default_factory=HullConfig)
     checkpoint: Path | None = None
+    temporal: list[str] = field(default_factory=lambda: ["none"])
     render: bool = True
     preset: str = "preview"
     width: int | None = None
@@ -84,10 +90,11 @@ def run_process(opts: ProcessOptions) -> dict:
     timer = _Timer()
     predictor = _load_predictor(opts.checkpoint)
     n = predictor.n if predictor else opts.hull.texture_size
-    hull_cfg = HullConfig(**{**vars(opts.hull), "texture_size": n})
+    specs = parse_specs(opts.temporal)
     scene = build_scene(opts.scene)
     render_cfg = RenderConfig(quality(opts.preset, opts.width, opts.samples, None), texture_size=n,
-                              variants=["none", "hull"] + (["canonical"] if predictor else []))
+                              variants=["none", "hull"] + (["canonical"] if predictor else [])
+                              + (["temporal"] if predictor and specs else []))
     if opts.render:
         check_render(scene, render_cfg)
     write_json_atomic(out / "scene.json", scene.to_dict())
@@ -95,15 +102,19 @@ def run_process(opts: ProcessOptions) -> dict:
          f"{len(scene.frames)} frames, monocular camera {scene.mono}, {len(scene.lights)} light(s), "
          f"canonical texture {n}x{n}")
     timer.lap("scene")
-    hulls = run_hull_stage(scene, hull_cfg, out / "recon").frames
+    hulls = run_hull_stage(scene, HullConfig(**{**vars(opts.hull), "texture_size": n}), out / "recon").frames
     timer.lap("recon")
-    cnn = run_cnn_stage(scene, predictor, out / "cnn") if predictor else {}
+    preds = run_cnn_stage(scene, predictor, out / "cnn") if predictor else {}
     timer.lap("cnn")
-    summary = score_sequence(scene, hulls, cnn)
+    if specs:
+        run_temporal_stage(scene, predictor, preds, specs, out / "temporal")
+        timer.lap("temporal")
+    summary = score_sequence(scene, hulls, preds)
+    summary["best_temporal"] = best_temporal(summary)
     timer.lap("scores")
     _write_scores(out, summary, timer, len(scene.frames))
     if opts.render:
-        shadows = _frame_shadows(scene, hulls, cnn)
+        shadows = _frame_shadows(scene, hulls, preds, summary["best_temporal"])
         run_render_stage(scene, render_cfg, shadows, out / "render")
         timer.lap("render")
         _write_scores(out, summary, timer, len(scene.frames))
@@ -111,15 +122,38 @@ def run_process(opts: ProcessOptions) -> dict:
     return summary
 
 
-def _frame_shadows(scene: Scene, hulls: dict[int, HullFrame], cnn: dict[int, CnnFrame]) -> dict[int, FrameShadows]:
-    """What the render stage needs per frame: the hull mesh and the CNN's textures as written."""
+def best_temporal(summary: dict) -> str | None:
+    """The temporal method with the lowest canonical temporal error (mean over lights) among those
+    whose mean IoU stays within 0.01 of the CNN's (against the truth where there is one, else the hull)."""
+    methods = [m for m in summary["methods"] if m.startswith("cnn_")]
+    if not methods:
+        return None
+    ref = "truth" if any(k.endswith("_vs_truth_iou") for k in summary["means"]) else "hull"
+    lights, means = summary["light_names"], summary["means"]
+
+    def mean_of(m, key):
+        v = [means.get(f"{l}/{m}_{key}") for l in lights]
+        v = [x for x in v if x is not None and x == x]
+        return float(np.mean(v)) if v else float("nan")
+
+    base = mean_of("cnn", f"vs_{ref}_iou")
+    ok = [m for m in methods if mean_of(m, f"vs_{ref}_iou") >= base - 0.01] or methods
+    return min(ok, key=lambda m: (np.nan_to_num(mean_of(m, "temporal_err"), nan=np.inf), m))
+
+
+def _frame_shadows(scene: Scene, hulls: dict[int, HullFrame], preds: dict[int, dict[str, Prediction]],
+                   temporal: str | None) -> dict[int, FrameShadows]:
+    """What the render stage needs per frame: the hull mesh, and the CNN's (and the best temporal
+    method's) textures as written."""
     out = {}
     for f in scene.frames:
-        if f not in hulls or (cnn and f not in cnn):
+        if f not in hulls or (preds and f not in preds):
             continue
         gobos = {}
-        if f in cnn:
-            gobos["canonical"] = (cnn[f].canonical, dict(zip(scene.light_names, cnn[f].textures())))
+        for variant, method in (("canonical", "cnn"), ("temporal", temporal)):
+            if f in preds and method in preds[f]:
+                p = preds[f][method]
+                gobos[variant] = (p.canonical, dict(zip(scene.light_names, p.textures())))
         out[f] = FrameShadows((hulls[f].mesh.vertices, hulls[f].mesh.faces), gobos)
     return out
 

@@ -32,6 +32,7 @@ from studio.render.gobo import gobo_distance
 from studio.render.layout import default_layout, load_layout, receivers
 from studio.render.presets import Quality
 from studio.render.scene import VARIANTS, ShadowScene
+from temporal.flicker import temporal_error
 
 GOBO_VARIANTS = ("canonical", "temporal")
 
@@ -98,8 +99,13 @@ def build_shadow_scene(scene: Scene, cfg: RenderConfig, first: FrameShadows):
                        texture_size=cfg.texture_size, multi_light=cfg.multi_light)
 
 
-def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShadows], out: Path) -> dict:
-    """Render every frame of ``shadows`` (module docstring); returns the summary written to render.json."""
+def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShadows], out: Path,
+                     on_frame=None) -> dict:
+    """Render every frame of ``shadows`` (module docstring); returns the summary written to render.json.
+
+    ``on_frame(f, images)``, if given, receives each frame's composites (variant -> (H, W, 3) uint8),
+    e.g. for the videos.
+    """
     check_render(scene, cfg)
     frames = sorted(shadows)
     if not frames:
@@ -110,23 +116,30 @@ def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameSh
     build_s = time.perf_counter() - t0
     info(f"render: {scene.mono} at {camera.width}x{camera.height}, {cfg.quality.samples} samples, "
          f"{len(frames)} frames x {len(cfg.variants)} variants, scene built in {build_s:.2f} s")
-    records = [_render_frame(scene, cfg, ss, camera, layout, f, shadows[f], out)
-               for f in progress(frames, total=len(frames), description="rendering")]
+    masks = SceneMasks(scene, camera, layout) if cfg.masks else None
+    records = []
+    for f in progress(frames, total=len(frames), description="rendering"):
+        rec, images = _render_frame(scene, cfg, ss, camera, f, shadows[f], out)
+        if masks is not None:
+            rec.update(masks.frame(f, shadows[f], out))
+        if on_frame is not None:
+            on_frame(f, images)
+        records.append(rec)
     summary = {"camera": scene.mono, "image_size": list(camera.image_size), "quality": vars(cfg.quality),
                "variants": cfg.variants, "lights": [vars(s) for s in scene.lights],
                "multi_light": cfg.multi_light, "layout": layout.to_json(), "build_seconds": build_s,
                "frames": records,
                "mean_render_seconds": {v: float(np.mean([r["seconds"][v] for r in records])) for v in cfg.variants},
-               "mean_iou": _mean_iou(records)}
+               "mean_iou": nested_means(records, "iou"), "mean_scene_temporal": nested_means(records, "scene")}
     write_json_atomic(out / "render.json", summary)
     return summary
 
 
-def _render_frame(scene, cfg, ss, camera, layout, f: int, shadows: FrameShadows, out: Path) -> dict:
+def _render_frame(scene, cfg, ss, camera, f: int, shadows: FrameShadows, out: Path) -> tuple[dict, dict]:
+    """Render and write every variant of frame ``f``: (its record, variant -> (H, W, 3) uint8 composite)."""
     import cv2
 
-
-    rec = {"frame": f, "seconds": {}, "update_seconds": 0.0}
+    rec, images = {"frame": f, "seconds": {}, "update_seconds": 0.0}, {}
     mask = scene.seq.mask(scene.mono, f).astype(np.uint8) * 255
     rgb = scene.seq.image(scene.mono, f)
     if camera.image_size != scene.seq.rig[scene.mono].image_size:
@@ -142,43 +155,79 @@ def _render_frame(scene, cfg, ss, camera, layout, f: int, shadows: FrameShadows,
         rec["update_seconds"] += time.perf_counter() - t1 - seconds
         rec["seconds"][v] = seconds
         plate = distort_render(img[..., :3], camera)
+        images[v] = to_srgb8(composite(plate, mask, rgb))
         write_image_atomic(out / v / "plate" / f"{f:06d}.png", to_srgb8(plate), force=True)
-        write_image_atomic(out / v / f"{f:06d}.png", to_srgb8(composite(plate, mask, rgb)), force=True)
-    if cfg.masks:
-        rec["iou"] = _masks(scene, camera, layout, f, shadows, out)
-    return rec
+        write_image_atomic(out / v / f"{f:06d}.png", images[v], force=True)
+    return rec, images
 
 
-def _masks(scene: Scene, camera, layout, f: int, shadows: FrameShadows, out: Path) -> dict:
-    """Write scene-space shadow masks; IoU of each gobo variant against the hull, per light and receiver."""
-    recv = receivers(layout)
-    hits = sm.cast_receivers(camera, recv)
-    pts = hits.points.reshape(-1, 3)
-    res = {}
-    for spec in scene.lights:
-        lit = sm.lit_mask(hits, spec.L, recv)
+class SceneMasks:
+    """Scene-space shadow masks per frame (ray cast in the render camera), and their metrics.
+
+    The receivers and the lit masks are static, so they are cast once. Per frame and light:
+    each caster's mask on the lit receivers (written to ``masks/<variant>/<light>/``), the IoU of
+    each gobo variant against the hull's per receiver, and, against the previous frame, each
+    mask's flicker (1 - IoU) and its temporal error against the hull's change.
+    """
+
+    def __init__(self, scene: Scene, camera, layout):
+        self.scene, self.recv = scene, receivers(layout)
+        self.hits = sm.cast_receivers(camera, self.recv)
+        self.pts = self.hits.points.reshape(-1, 3)
+        self.lit = {s.name: sm.lit_mask(self.hits, s.L, self.recv) for s in scene.lights}
+        self.prev: dict[str, dict[str, np.ndarray]] | None = None
+
+    def _casters(self, spec, shadows: FrameShadows) -> dict[str, np.ndarray]:
+        lit = self.lit[spec.name]
         masks = {}
         if shadows.hull is not None:
-            masks["hull"] = sm.mesh_shadow(pts, spec.L, *shadows.hull).reshape(lit.shape) & lit
+            masks["hull"] = sm.mesh_shadow(self.pts, spec.L, *shadows.hull).reshape(lit.shape) & lit
         for v, (frame, tex) in shadows.gobos.items():
-            masks[v] = sm.gobo_shadow(pts, spec.L, frame, tex[spec.name],
+            masks[v] = sm.gobo_shadow(self.pts, spec.L, frame, tex[spec.name],
                                       gobo_distance(frame, spec.L)).reshape(lit.shape) & lit
+        return masks
+
+    def frame(self, f: int, shadows: FrameShadows, out: Path) -> dict:
+        """``{"iou": light -> variant -> receiver -> IoU, "scene": light -> caster -> {flicker, temporal_err}}``."""
+        rec = {"iou": {}, "scene": {}}
+        now = {}
+        for spec in self.scene.lights:
+            lit, masks = self.lit[spec.name], self._casters(spec, shadows)
+            now[spec.name] = masks
+            for v, m in masks.items():
+                write_image_atomic(out / "masks" / v / spec.name / f"{f:06d}.png", m.astype(np.uint8) * 255,
+                                   force=True)
+            if "hull" in masks:
+                rec["iou"][spec.name] = {v: {r.name: float(iou(m, masks["hull"], where=lit & (self.hits.rid == r.rid)))
+                                             for r in self.recv} for v, m in masks.items() if v != "hull"}
+            if self.prev is not None:
+                rec["scene"][spec.name] = self._temporal(self.prev[spec.name], masks, lit)
+        self.prev = now
+        return rec
+
+    @staticmethod
+    def _temporal(before: dict, masks: dict, lit) -> dict:
+        out = {}
         for v, m in masks.items():
-            write_image_atomic(out / "masks" / v / spec.name / f"{f:06d}.png", m.astype(np.uint8) * 255, force=True)
-        if "hull" in masks:
-            res[spec.name] = {v: {r.name: float(iou(m, masks["hull"], where=lit & (hits.rid == r.rid)))
-                                  for r in recv} for v, m in masks.items() if v != "hull"}
-    return res
+            if v not in before:
+                continue
+            entry = {"flicker": 1.0 - float(iou(m, before[v], where=lit))}
+            if "hull" in masks and "hull" in before and v != "hull":
+                entry["temporal_err"] = float(temporal_error(np.stack([before[v], m]),
+                                                             np.stack([before["hull"], masks["hull"]]))[0])
+            out[v] = entry
+        return out
 
 
-def _mean_iou(records) -> dict:
-    """light -> variant -> receiver -> mean IoU over the frames where it is defined (None if never)."""
+def nested_means(records, field: str) -> dict:
+    """light -> variant -> key -> the mean of ``record[field][light][variant][key]`` over the records
+    where it is defined (None where it never is: e.g. an IoU over a receiver no shadow touches)."""
     acc: dict = {}
     for r in records:
-        for light, by_variant in r.get("iou", {}).items():
-            for v, by_recv in by_variant.items():
-                for recv, value in by_recv.items():
-                    acc.setdefault(light, {}).setdefault(v, {}).setdefault(recv, []).append(value)
-    return {l: {v: {rc: (float(np.nanmean(x)) if np.isfinite(x).any() else None)
-                    for rc, x in ((rc, np.asarray(x, float)) for rc, x in d.items())}
+        for light, by_variant in r.get(field, {}).items():
+            for v, d in by_variant.items():
+                for k, x in d.items():
+                    acc.setdefault(light, {}).setdefault(v, {}).setdefault(k, []).append(x)
+    return {l: {v: {k: (float(np.nanmean(x)) if np.isfinite(x).any() else None)
+                    for k, x in ((k, np.asarray(x, float)) for k, x in d.items())}
                 for v, d in by_v.items()} for l, by_v in acc.items()}

@@ -187,6 +187,22 @@ class ShadowScene:
         self.set_variant(variant)
         return out
 
+    def render_direct(self) -> list[np.ndarray]:
+        """One (H, W, 4) float32 linear render per light of its *direct* light alone, variant ``none``.
+
+        Cycles with no bounces (``max_bounces`` 0) keeps only the light that reaches a surface
+        the camera sees straight from the light: Diffuse Direct x Diffuse Color (the
+        receivers are plain diffuse, so there is no glossy part). The bounce settings are
+        restored afterwards.
+        """
+        c = self.scene.cycles
+        saved = (c.max_bounces, c.diffuse_bounces)
+        c.max_bounces, c.diffuse_bounces = 0, 0
+        try:
+            return self.render_layers("none")
+        finally:
+            c.max_bounces, c.diffuse_bounces = saved
+
     def set_quality(self, samples: int | None = None, denoise: bool | None = None) -> None:
         """Change samples or denoising without rebuilding."""
         c = self.scene.cycles

@@ -53,13 +53,15 @@ def _triangle_scene(meshes):
     return scene, ids
 
 
-def cast_receivers(camera: Camera, recvs: list[Receiver]) -> ReceiverHits:
-    """Cast one ray per pixel centre of ``camera`` against the receivers."""
+def cast_receivers(camera: Camera, recvs: list[Receiver], offset=(0.0, 0.0)) -> ReceiverHits:
+    """Cast one ray per pixel of ``camera`` against the receivers, through the pixel centre
+    moved by ``offset``: (2,) pixels for every pixel, or (H, W, 2) per pixel (sub-pixel rays)."""
     import open3d as o3d
 
     w, h = camera.image_size
     u, v = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
-    d = camera.rays(np.stack([u.ravel(), v.ravel()], axis=1))
+    px = np.stack([u, v], axis=-1) + np.broadcast_to(np.asarray(offset, float), (h, w, 2))
+    d = camera.rays(px.reshape(-1, 2))
     scene, ids = _triangle_scene([(r.vertices, r.faces) for r in recvs])
     rays = np.c_[np.broadcast_to(camera.center, d.shape), d].astype(np.float32)
     ans = scene.cast_rays(o3d.core.Tensor(rays))

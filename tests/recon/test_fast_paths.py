@@ -1,4 +1,4 @@
-"""The hull stage's fast paths give what the plain ones give (scripts/profile_hull.py measures them).
+"""The hull stage's fast paths give what the plain ones give (`studio bench hull-stage` measures them).
 
 Each fast path is checked against the slower reference it replaced: Taubin in numpy against
 trimesh's, masked marching cubes against unmasked, the polytope's vertices against six linear

@@ -1,0 +1,333 @@
+"""Fast preview renders: Cycles once per layout, then a ray cast per frame (issue 12, part 4).
+
+The receivers (floor, walls, bunny) and the lights do not move; only the subject's shadow
+does. :class:`FastRenderer` therefore path-traces the static scene once, without the
+subject (variant ``none`` of :class:`studio.render.scene.ShadowScene`):
+
+- ``full``: every light, every bounce (the ``none`` render itself);
+- ``direct[k]``: light k alone with no bounces: Diffuse Direct x Diffuse Color of light k
+  (the receivers are plain diffuse, so there is no glossy part).
+
+Each frame is then composed as ``full - sum_k (1 - V_k) * direct[k]`` (clipped at 0),
+where ``V_k`` in [0, 1] is light k's visibility through the frame's caster, per pixel:
+from each receiver point a pixel sees, a shadow ray to the light is tested against the
+hull mesh (open3d ``RaycastingScene.test_occlusions``) or passes through the gobo's
+plane, where the canonical texture, bilinear, is its occlusion (soft occupancy, not a
+threshold: the same as the Cycles gobo's transparent/opaque mix). Rays per pixel:
+``supersample`` x ``supersample`` jittered sub-pixel rays (Cycles averages many sub-pixel
+samples) times ``light_samples`` stratified points on a light of radius > 0 (fixed
+seed), weighted by the receiver's own unshadowed irradiance ``cos / r^2``.
+
+Left out (docs/render/fast.md): everything the subject does to *indirect* light (the
+light it bounces onto the receivers, the bounce light its shadow takes away from other
+receivers, its occlusion of indirect light) and glossy reflections of it (none here:
+the receivers are diffuse).
+
+The image is the undistorted pinhole plate of the render camera, like Cycles':
+the render stage applies :func:`studio.render.blender_camera.distort_render` and
+composites the subject over it.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import InputError
+from calib.virtual import CanonicalFrame
+from studio.render.gobo import gobo_distance as default_gobo_distance
+from studio.render.layout import Layout, receivers
+from studio.render.lights import LightSpec
+from studio.render.presets import Quality
+from studio.render.shadow_masks import EPS, bilinear, cast_receivers
+
+FAST_VARIANTS = ("none", "hull", "canonical", "temporal")
+
+
+def pinhole(camera: Camera) -> Camera:
+    """``camera`` without distortion: the image Cycles renders (blender_camera module doc)."""
+    return camera.replace(dist=np.zeros(5)) if camera.has_distortion else camera
+
+
+def subpixel_offsets(n: int, seed: int = 0, shape=None) -> list[np.ndarray]:
+    """``n`` x ``n`` stratified sub-pixel offsets in (-0.5, 0.5)^2: one jittered point per stratum.
+
+    ``shape`` = (H, W) jitters every pixel on its own (fixed ``seed``): a list of (H, W, 2);
+    else one (2,) offset per stratum (its centre when n = 1).
+    """
+    if n < 1:
+        raise InputError(f"fast render: supersample must be >= 1, got {n}")
+    if n == 1:
+        return [np.zeros(2) if shape is None else np.zeros((*shape, 2))]
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        for j in range(n):
+            jit = rng.random(2 if shape is None else (*shape, 2))
+            out.append((np.stack([np.full_like(jit[..., 0], j), np.full_like(jit[..., 1], i)], -1) + jit) / n - 0.5)
+    return out
+
+
+def light_points(spec: LightSpec, n: int, seed: int = 0) -> np.ndarray:
+    """(M, 2) stratified points on the unit disc (concentric map of a jittered grid) for a light
+    of radius > 0, M = round(sqrt(n))^2; (1, 2) zeros for a point light of radius 0."""
+    if spec.radius <= 0 or n <= 1:
+        return np.zeros((1, 2))
+    m = max(1, int(round(np.sqrt(n))))
+    rng = np.random.default_rng(seed + 1)
+    i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+    u = (np.stack([i.ravel(), j.ravel()], 1) + rng.random((m * m, 2))) / m * 2 - 1
+    a, b = u[:, 0], u[:, 1]
+    big = np.abs(a) > np.abs(b)
+    r = np.where(big, a, b)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phi = np.where(big, np.pi / 4 * b / a, np.pi / 2 - np.pi / 4 * a / b)
+    phi = np.nan_to_num(phi)
+    return np.stack([r * np.cos(phi), r * np.sin(phi)], 1)
+
+
+def _basis(normal) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3), (N, 3): two unit vectors perpendicular to each of ``normal`` (N, 3) and to each other."""
+    n = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
+    helper = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    a = np.cross(n, helper)
+    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    return a, np.cross(n, a)
+
+
+class _LightRays:
+    """The static shadow rays of one light: receiver point -> light sample, with weights.
+
+    ``pix`` (R,) flat pixel index, ``origin`` (R, 3), ``target`` (R, 3) world, ``weight`` (R,)
+    (the unoccluded irradiance cos / r^2 of that sub-pixel point from that light sample, 0 where
+    the receivers shadow it themselves), ``norm`` (P,) the per-pixel sum of the weights.
+    """
+
+    def __init__(self, pix, origin, target, weight, lit_pixels, shape):
+        keep = weight > 0
+        self.pix, self.origin, self.target, self.weight = pix[keep], origin[keep], target[keep], weight[keep]
+        self.n_pixels = int(np.prod(shape))
+        self.norm = np.bincount(self.pix, self.weight, minlength=self.n_pixels)
+        self.rays = np.c_[self.origin, self.target - self.origin].astype(np.float32)
+        self.origin32, self.ray32 = self.rays[:, :3].copy(), self.rays[:, 3:].copy()
+        # a pixel that Cycles lights but none of whose rays counts (its sub-pixel rays all missed
+        # the receivers, or all found them self-shadowed) takes the nearest pixel's visibility
+        has = self.norm > 0
+        orphan = lit_pixels & ~has
+        self.orphans = self.donors = np.zeros(0, np.int64)
+        if orphan.any() and has.any():
+            from scipy.ndimage import distance_transform_edt
+
+            _, (iy, ix) = distance_transform_edt(~has.reshape(shape), return_indices=True)
+            self.orphans = np.flatnonzero(orphan)
+            self.donors = (iy * shape[1] + ix).ravel()[self.orphans]
+
+    def visibility(self, vis_per_ray) -> np.ndarray:
+        """(P,) float: the weighted mean of ``vis_per_ray`` (R,) per pixel; 1 where no ray counts."""
+        acc = np.bincount(self.pix, self.weight * vis_per_ray, minlength=self.n_pixels)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.where(self.norm > 0, acc / self.norm, 1.0)
+        v[self.orphans] = v[self.donors]
+        return v
+
+
+class FastRenderer:
+    """Static Cycles renders of a camera, layout and lights, and a per-frame ray-cast composite.
+
+    Built once per (render camera, layout, lights, quality): ``camera`` is the render camera
+    (the stage's ``quality.render_camera(...)``; its distortion is ignored, as by Cycles).
+    The static renders use ``static_samples`` (default ``max(quality.samples, 64)``: they are
+    made once, so they can afford more samples than a per-frame preview) and ``quality.denoise``.
+    Per frame: :meth:`set_frame` then :meth:`render`, like :class:`ShadowScene`; or
+    :meth:`compose` with visibilities of your own.
+
+    One light may have ``power`` None (scaled per frame like ShadowScene's); several need fixed powers.
+
+    Attributes: ``full`` (H, W, 3) float32, ``direct`` list of (H, W, 3) float32 per light,
+    ``hits`` the centre rays' :class:`studio.render.shadow_masks.ReceiverHits`,
+    ``build_seconds`` {"cycles", "rays"}.
+    """
+
+    def __init__(self, camera: Camera, layout: Layout, lights: list[LightSpec], quality: Quality, *,
+                 static_samples: int | None = None, supersample: int = 2, light_samples: int = 16,
+                 seed: int = 0, threads: int = 0, texture_size: int = 128, static=None):
+        if not lights:
+            raise InputError("fast render: at least one light is needed")
+        self.camera = pinhole(camera)
+        self.layout, self.lights, self.quality = layout, list(lights), quality
+        self.supersample, self.light_samples, self.seed = int(supersample), int(light_samples), int(seed)
+        self.static_samples = int(static_samples or max(quality.samples, 64))
+        t0 = time.perf_counter()
+        if static is None:
+            static = self.render_static(self.camera, layout, self.lights, self.static_samples,
+                                        quality.denoise, seed, threads, texture_size)
+        self.full, self.direct = (np.asarray(static[0], np.float32)[..., :3],
+                                  [np.asarray(d, np.float32)[..., :3] for d in static[1]])
+        # a light without a fixed power is scaled by its distance to a target (lights.py); the
+        # static renders are made for the floor's centre, as ShadowScene builds them, and a
+        # frame's canonical centre rescales the light as ShadowScene.set_frame does
+        self._target = np.array([*layout.floor_center, 0.0])
+        self._gain = np.ones(len(self.lights))
+        if any(l.power is None for l in self.lights) and len(self.lights) > 1:
+            raise InputError("fast render: several lights need fixed powers (a power per light in lights.json)")
+        w, h = self.camera.image_size
+        if self.full.shape[:2] != (h, w) or len(self.direct) != len(self.lights):
+            raise InputError("fast render: the static renders do not match the camera or the lights")
+        t1 = time.perf_counter()
+        self._build_rays()
+        self.build_seconds = {"cycles": t1 - t0, "rays": time.perf_counter() - t1}
+        self.state: dict = {"frame": None, "textures": {}, "hull": None, "gobo_distance": None}
+
+    # ----- build ------------------------------------------------------------
+    @staticmethod
+    def render_static(camera, layout, lights, samples, denoise, seed=0, threads=0, texture_size=128):
+        """(full (H, W, 4), [direct (H, W, 4) per light]): Cycles renders of the scene without a subject."""
+        from studio.render.scene import ShadowScene
+
+        ss = ShadowScene(pinhole(camera), layout, lights, samples=samples, denoise=denoise, seed=seed,
+                         texture_size=texture_size, threads=threads)
+        full, _ = ss.render("none")
+        return full, ss.render_direct()
+
+    def _build_rays(self) -> None:
+        import open3d as o3d
+
+        recvs = receivers(self.layout)
+        w, h = self.camera.image_size
+        n_pix = w * h
+        self.hits = cast_receivers(self.camera, recvs)
+        occ_scene = o3d.t.geometry.RaycastingScene()
+        for r in recvs:
+            occ_scene.add_triangles(o3d.core.Tensor(np.asarray(r.vertices, np.float32)),
+                                    o3d.core.Tensor(np.asarray(r.faces, np.uint32)))
+        subs = [cast_receivers(self.camera, recvs, off)
+                for off in subpixel_offsets(self.supersample, self.seed, (h, w))]
+        self._rays = []
+        for k, spec in enumerate(self.lights):
+            lit_px = self.direct[k].sum(axis=2).ravel() > 0
+            disc = light_points(spec, self.light_samples, self.seed + k)
+            pix, org, tgt, wt = [], [], [], []
+            for hit in subs:
+                ok = hit.valid.ravel() & lit_px
+                idx = np.flatnonzero(ok)
+                p = hit.points.reshape(-1, 3)[idx]
+                nrm = hit.normals.reshape(-1, 3)[idx]
+                to_c = spec.L - p
+                if spec.radius > 0 and len(disc) > 1:
+                    axis = np.broadcast_to(self._area_axis(spec), p.shape) if spec.kind == "area" else to_c
+                    a, b = _basis(axis)
+                    for s in disc * spec.radius:
+                        pix.append(idx)
+                        org.append(p)
+                        tgt.append(spec.L + s[0] * a + s[1] * b)
+                        wt.append(nrm)
+                else:
+                    pix.append(idx)
+                    org.append(p)
+                    tgt.append(np.broadcast_to(spec.L, p.shape))
+                    wt.append(nrm)
+            pix = np.concatenate(pix)
+            org = np.concatenate(org)
+            tgt = np.concatenate(tgt)
+            nrm = np.concatenate(wt)
+            d = tgt - org
+            r2 = np.sum(d * d, axis=1)
+            cos = np.sum(nrm * d, axis=1) / np.sqrt(r2)
+            weight = np.where(cos > 0, cos / r2, 0.0)
+            org = org + EPS * nrm
+            # the receivers' own shadows (the bunny's, the walls'): no subject can change those rays
+            rays = np.c_[org, tgt - org].astype(np.float32)
+            own = occ_scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.0, tfar=1.0 - 1e-4).numpy()
+            weight[own.astype(bool)] = 0.0
+            self._rays.append(_LightRays(pix, org, tgt, weight, lit_px, (h, w)))
+
+    def _area_axis(self, spec: LightSpec) -> np.ndarray:
+        """An area light's disc normal: toward the floor centre (the static scene's target)."""
+        target = np.array([*self.layout.floor_center, 0.0])
+        d = target - spec.L
+        return d / np.linalg.norm(d)
+
+    # ----- per frame ----------------------------------------------------------
+    def set_frame(self, frame: CanonicalFrame | None, textures: dict | None = None, hull=None,
+                  lights: list[LightSpec] | None = None, gobo_distance: float | None = None) -> None:
+        """What changes per frame (as :meth:`ShadowScene.set_frame`); the lights are baked in and cannot move."""
+        if lights is not None and [l.position for l in lights] != [l.position for l in self.lights]:
+            raise InputError("fast render: the lights are baked into the static renders and cannot move per frame")
+        if textures and frame is None:
+            raise InputError("render: a canonical shadow texture needs its canonical frame (g, h)")
+        self.state = {"frame": frame, "textures": dict(textures or {}), "hull": hull, "gobo_distance": gobo_distance}
+        if frame is not None:
+            self._gain = np.array([l.watts(frame.center) / l.watts(self._target) for l in self.lights])
+
+    def render(self, variant: str) -> tuple[np.ndarray, float]:
+        """(H, W, 3) float32 linear plate of ``variant`` for the frame set last, and its wall time."""
+        t0 = time.perf_counter()
+        if variant not in FAST_VARIANTS:
+            raise InputError(f"render: variant must be one of {', '.join(FAST_VARIANTS)}, got {variant!r}")
+        st = self.state
+        if variant == "none":
+            vis = [None] * len(self.lights)
+        elif variant == "hull":
+            if st["hull"] is None:
+                raise InputError("render: variant 'hull' needs a hull mesh for this frame")
+            vis = self.hull_visibility(*st["hull"])
+        else:
+            missing = [s.name for s in self.lights if s.name not in st["textures"]]
+            if missing:
+                raise InputError(f"render: variant {variant!r} has no canonical shadow for light(s) {missing}")
+            vis = [self.gobo_visibility(k, st["frame"], st["textures"][s.name], st["gobo_distance"])
+                   for k, s in enumerate(self.lights)]
+        img = self.compose(vis)
+        return img, time.perf_counter() - t0
+
+    def compose(self, visibilities) -> np.ndarray:
+        """(H, W, 3) float32: ``full - sum_k (1 - V_k) * direct[k]``, clipped at 0; V_k (H, W) or None (= 1)."""
+        img = self.full * np.float32(self._gain[0]) if self._gain[0] != 1 else self.full.copy()
+        for v, d, g in zip(visibilities, self.direct, self._gain):
+            if v is not None:
+                img -= (np.float32(g) * (1.0 - np.asarray(v, np.float32)))[..., None] * d
+        return np.maximum(img, 0.0, out=img)
+
+    def hull_visibility(self, vertices, faces) -> list[np.ndarray]:
+        """Per light, (H, W) float visibility through the mesh ((V, 3) world, (F, 3) int)."""
+        import open3d as o3d
+
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)),
+                            o3d.core.Tensor(np.asarray(faces, np.uint32)))
+        h, w = self.full.shape[:2]
+        out = []
+        for lr in self._rays:
+            blocked = scene.test_occlusions(o3d.core.Tensor(lr.rays), tnear=0.0, tfar=1.0 - 1e-4).numpy()
+            out.append(lr.visibility(1.0 - blocked.astype(np.float64)).reshape(h, w))
+        return out
+
+    def gobo_visibility(self, k: int, frame: CanonicalFrame, texture, distance: float | None = None) -> np.ndarray:
+        """(H, W) float visibility of light ``k`` through its gobo: ``texture`` (N, N) on ``frame``'s
+        plane (uint8 255 or float 1.0 = occluder), the quad at ``distance`` m (default: the stage's)."""
+        spec = self.lights[k]
+        lr = self._rays[k]
+        L = spec.L
+        d = default_gobo_distance(frame, L) if distance is None else float(distance)
+        cam = frame.camera(L)
+        fwd = cam.R[2].astype(np.float32)
+        tex = np.asarray(texture)
+        tex = tex.astype(np.float32) / (255.0 if tex.dtype == np.uint8 else 1.0)
+        h, w = self.full.shape[:2]
+        vis = np.ones(len(lr.pix), np.float32)
+        occupied = np.argwhere(tex > 0)
+        if len(occupied):
+            depth_o = lr.origin32 @ fwd - np.float32(L @ fwd)  # the receiver point's depth along the light's axis
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (np.float32(d) - depth_o) / (lr.ray32 @ fwd)  # where the shadow ray meets the gobo's plane
+            idx = np.flatnonzero((depth_o > d) & (t > 0) & (t < 1))
+            x = lr.origin32[idx] + t[idx, None] * lr.ray32[idx]
+            P = (cam.K @ np.c_[cam.R, cam.t]).astype(np.float32)
+            q = x @ P[:, :3].T + P[:, 3]
+            uv = q[:, :2] / q[:, 2:3]
+            (r0, c0), (r1, c1) = occupied.min(axis=0) - 1, occupied.max(axis=0) + 1
+            near = (uv[:, 0] > c0) & (uv[:, 0] < c1) & (uv[:, 1] > r0) & (uv[:, 1] < r1)
+            vis[idx[near]] = 1.0 - np.clip(bilinear(tex, uv[near]), 0.0, 1.0)
+        return lr.visibility(vis).reshape(h, w)

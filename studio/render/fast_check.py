@@ -1,0 +1,185 @@
+"""Measuring the fast renders against Cycles (docs/render/fast.md).
+
+:func:`compare_fast_to_cycles` times :class:`studio.render.fast.FastRenderer` and a Cycles
+preview per frame and variant, and scores both against a many-sample Cycles render of
+the same frame: PSNR over the receiver pixels outside the subject's mask, on the plates
+as the render stage writes them (distorted into the real camera). :func:`load_process_outputs`
+reads a ``studio process`` output folder (hull meshes, CNN textures and frames.json, scene.json)
+without the pipeline, for the bench.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from calib.camera import Camera
+from calib.errors import InputError
+from calib.similarity import Similarity
+from calib.virtual import CanonicalFrame
+from studio.render.blender_camera import distort_render
+from studio.render.cycles import to_srgb8
+from studio.render.fast import FastRenderer, pinhole
+from studio.render.layout import Layout, default_layout, receivers
+from studio.render.lights import LightSpec
+from studio.render.presets import Quality, quality
+from studio.render.shadow_masks import cast_receivers
+
+
+def psnr(a, b, where) -> float:
+    """PSNR in dB of (H, W, 3) images in [0, 1] (clipped) over the (H, W) bool ``where``."""
+    x = np.clip(np.asarray(a, float), 0, 1)[where]
+    y = np.clip(np.asarray(b, float), 0, 1)[where]
+    mse = float(np.mean((x - y) ** 2))
+    return float("inf") if mse == 0 else float(10 * np.log10(1.0 / mse))
+
+
+def _scores(img, ref, where) -> dict:
+    return {"psnr_linear": psnr(img, ref, where),
+            "psnr_srgb": psnr(to_srgb8(img) / 255.0, to_srgb8(ref) / 255.0, where)}
+
+
+def load_process_outputs(seq_dir, process_dir, frames=None, width: int = 320):
+    """(render camera, layout, lights, {frame: {"hull": (V, F), "canonical": (frame, {light: tex})}},
+    {frame: (H, W) uint8 mask at render size}) from a sequence and its ``studio process`` outputs."""
+    import cv2
+
+    from recon.mesh import read_ply
+    from studio.sequence.loader import open_sequence
+
+    process_dir = Path(process_dir)
+    scene = json.loads((process_dir / "scene.json").read_text())
+    w = scene["world_from_user"]
+    s, R, t = float(w["scale"]), np.asarray(w["rotation"], float), np.asarray(w["translation"], float)
+    lights = [LightSpec(position=l["position"], name=l["name"], kind=l.get("kind", "point"),
+                        radius=float(l.get("radius", 0.0)), power=l.get("power"),
+                        color=tuple(l.get("color", (1.0, 1.0, 1.0)))) for l in scene["lights"]]
+    seq = open_sequence(seq_dir)
+    seq = seq.aligned(Similarity(scale=s, rotation=R, translation=t))
+    mono = scene["mono"]
+    camera = quality("preview", width=width).render_camera(seq.camera(mono))
+    cnn = json.loads((process_dir / "cnn" / "frames.json").read_text())
+    by_frame = {int(e["frame"]): e for e in cnn["frames"]}
+    frames = sorted(by_frame) if frames is None else list(frames)
+    casters, masks = {}, {}
+    for f in frames:
+        mesh = read_ply(process_dir / "recon" / "meshes" / f"{f:06d}.ply")
+        hull = (s * mesh.vertices @ R.T + t, mesh.faces)
+        frame = CanonicalFrame.from_dict(by_frame[f]["canonical_internal"])
+        tex = {}
+        for l in lights:
+            p = process_dir / "cnn" / l.name / f"{f:06d}.png"
+            img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
+            if img is None:
+                raise InputError(f"{p}: missing canonical shadow")
+            tex[l.name] = img
+        casters[f] = {"hull": hull, "canonical": (frame, tex)}
+        m = seq.mask(mono, f).astype(np.uint8) * 255
+        masks[f] = cv2.resize(m, camera.image_size, interpolation=cv2.INTER_AREA)
+    first = casters[frames[0]]["canonical"][0]
+    layout = default_layout(first.g, first.h, lights[0].L, camera.center)
+    return camera, layout, lights, casters, masks
+
+
+def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpec], casters: dict,
+                           masks: dict, *, variants=("hull", "canonical"), preview: Quality | None = None,
+                           reference_samples: int = 256, static_samples: int | None = None,
+                           supersample=(1, 2), light_samples: int = 16, repeats: int = 5,
+                           dilate_px: int = 2) -> dict:
+    """Time the fast render (each of ``supersample``) and a Cycles ``preview`` per frame and variant;
+    PSNR of each against a ``reference_samples`` Cycles render (denoised) of the same frame.
+
+    ``casters``: frame -> {"hull": (V, F), "canonical": (CanonicalFrame, {light: texture})}; ``masks``:
+    frame -> (H, W) mask of the subject at the camera's size (left out of the PSNR, grown by
+    ``dilate_px``). Returns a dict (per frame and variant, and means; see docs/render/fast.md).
+    """
+    import cv2
+
+    from studio.render.scene import ShadowScene
+
+    from dataclasses import replace
+
+    preview = preview or quality("preview")
+    # fixed light powers (those of the first frame), so that every render sees the same lights
+    c0 = casters[min(casters)]["canonical"][0].center
+    lights = [l if l.power is not None else replace(l, power=l.watts(c0)) for l in lights]
+    supersample = tuple(int(s) for s in np.atleast_1d(supersample))
+    frames = sorted(casters)
+    out: dict = {"image_size": list(camera.image_size), "preview": vars(preview),
+                 "reference_samples": reference_samples, "frames": frames, "variants": list(variants),
+                 "light_samples": light_samples}
+    # fast: one build (Cycles static renders) per camera / layout / lights; the ray sets per supersample
+    t0 = time.perf_counter()
+    fast = {supersample[0]: FastRenderer(camera, layout, lights, preview, static_samples=static_samples,
+                                         supersample=supersample[0], light_samples=light_samples)}
+    static = (fast[supersample[0]].full, fast[supersample[0]].direct)
+    for n in supersample[1:]:
+        fast[n] = FastRenderer(camera, layout, lights, preview, static=static, supersample=n,
+                               light_samples=light_samples)
+    out["fast_build_seconds"] = {"total": time.perf_counter() - t0,
+                                 **{f"rays_ss{n}": fr.build_seconds["rays"] for n, fr in fast.items()},
+                                 "cycles": fast[supersample[0]].build_seconds["cycles"]}
+    out["static_samples"] = fast[supersample[0]].static_samples
+    fast_imgs, fast_secs = {}, {}
+    for n, fr in fast.items():
+        for f in frames:
+            for v in variants:
+                frame, tex = casters[f]["canonical"] if v != "hull" else (None, None)
+                fr.set_frame(frame, tex, casters[f]["hull"] if v == "hull" else None)
+                times = []
+                for _ in range(repeats):
+                    img, sec = fr.render(v)
+                    times.append(sec)
+                fast_imgs[n, f, v] = img
+                fast_secs[n, f, v] = float(np.median(times))
+    # Cycles: the preview and the reference of every frame and variant, in one scene
+    ss = ShadowScene(pinhole(camera), layout, lights, samples=preview.samples, denoise=preview.denoise)
+    cyc, ref = {}, {}
+    for f in frames:
+        for v in variants:
+            frame, tex = casters[f]["canonical"] if v != "hull" else (None, None)
+            ss.set_frame(frame, tex, casters[f]["hull"] if v == "hull" else None)
+            ss.set_quality(samples=preview.samples, denoise=preview.denoise)
+            img, sec = ss.render(v)
+            cyc[f, v] = (img[..., :3], sec)
+            ss.set_quality(samples=reference_samples, denoise=True)
+            img, sec = ss.render(v)
+            ref[f, v] = (img[..., :3], sec)
+    # scores on the plates as the stage writes them (distorted), receivers outside the subject
+    hits = cast_receivers(camera, receivers(layout))
+    kernel = np.ones((2 * dilate_px + 1,) * 2, np.uint8)
+    rows = []
+    for f in frames:
+        subject = cv2.dilate((np.asarray(masks[f]) > 0).astype(np.uint8), kernel) > 0
+        where = hits.valid & ~subject
+        for v in variants:
+            r = distort_render(ref[f, v][0], camera)
+            row = {"frame": f, "variant": v, "reference_seconds": ref[f, v][1],
+                   "cycles_preview": {"seconds": cyc[f, v][1], **_scores(distort_render(cyc[f, v][0], camera), r, where)}}
+            for n in supersample:
+                row[f"fast_ss{n}"] = {"seconds": fast_secs[n, f, v],
+                                      **_scores(distort_render(fast_imgs[n, f, v], camera), r, where)}
+            row["pixels"] = int(where.sum())
+            rows.append(row)
+    out["rows"] = rows
+    keys = ["cycles_preview"] + [f"fast_ss{n}" for n in supersample]
+    out["mean"] = {v: {k: {m: float(np.mean([r[k][m] for r in rows if r["variant"] == v]))
+                           for m in ("seconds", "psnr_linear", "psnr_srgb")} for k in keys} for v in variants}
+    for v in variants:
+        for n in supersample:
+            m = out["mean"][v]
+            m[f"fast_ss{n}"]["speedup"] = m["cycles_preview"]["seconds"] / m[f"fast_ss{n}"]["seconds"]
+    return out
+
+
+def run_fast_check(seq_dir, process_dir, out_json=None, frames=(0, 3), **kw) -> dict:
+    """:func:`load_process_outputs` + :func:`compare_fast_to_cycles`; writes ``out_json`` if given."""
+    camera, layout, lights, casters, masks = load_process_outputs(seq_dir, process_dir, frames)
+    res = compare_fast_to_cycles(camera, layout, lights, casters, masks, **kw)
+    res["sequence"], res["process"] = str(seq_dir), str(process_dir)
+    if out_json is not None:
+        Path(out_json).write_text(json.dumps(res, indent=1))
+    return res
