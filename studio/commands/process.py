@@ -29,6 +29,7 @@ class ProcessConfig:
                                             "cannot tell) or carve", default="keep")
     frames: list[int] | None = arg("only these frame indices (default: all)", default=None)
     render: bool = arg("render the Cycles comparison (none / hull / canonical)", default=True)
+    report: bool = arg("write the videos, charts and report.html", default=True)
     preset: Literal["tiny", "preview", "final"] = arg("render quality preset", default="preview")
     width: int | None = arg("override the preset's render width", default=None)
     samples: int | None = arg("override the preset's samples per pixel", default=None)
@@ -47,7 +48,8 @@ def run_process_command(cfg: ProcessConfig) -> None:
                            lights=parse_lights(cfg.lights), frames=cfg.frames, units=cfg.units, outside=cfg.outside)
     run_process(ProcessOptions(scene=request, out=Path(out), hull=HullConfig(resolution=cfg.resolution,
                                                                              outside=cfg.outside),
-                               checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render, preset=cfg.preset,
+                               checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render,
+                               report=cfg.report, preset=cfg.preset,
                                width=cfg.width, samples=cfg.samples, force=cfg.force))
 
 

@@ -35,8 +35,9 @@ from studio.console import info, warn
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.hull_stage import HullConfig, HullFrame, run_hull_stage
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
+from studio.pipeline.report_stage import SideBySide, write_outputs
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
-from studio.pipeline.scores import score_sequence, scores_csv
+from studio.pipeline.scores import References, score_sequence, scores_csv
 from studio.pipeline.temporal_stage import parse_specs, run_temporal_stage
 from studio.render.presets import quality
 
@@ -54,6 +55,7 @@ class ProcessOptions:
     checkpoint: Path | None = None
     temporal: list[str] = field(default_factory=lambda: ["none"])
     render: bool = True
+    report: bool = True
     preset: str = "preview"
     width: int | None = None
     samples: int | None = None
@@ -113,13 +115,26 @@ def run_process(opts: ProcessOptions) -> dict:
     summary["best_temporal"] = best_temporal(summary)
     timer.lap("scores")
     _write_scores(out, summary, timer, len(scene.frames))
+    side = SideBySide(scene, summary) if opts.report else None
     if opts.render:
         shadows = _frame_shadows(scene, hulls, preds, summary["best_temporal"])
-        run_render_stage(scene, render_cfg, shadows, out / "render")
+        run_render_stage(scene, render_cfg, shadows, out / "render", on_frame=side)
         timer.lap("render")
         _write_scores(out, summary, timer, len(scene.frames))
+    if opts.report:
+        report = write_outputs(scene, summary, preds, References(scene, hulls), side, out,
+                               _settings(opts, render_cfg, specs), timer.seconds)
+        timer.lap("report")
+        _write_scores(out, summary, timer, len(scene.frames))
+        info(f"process: report in {report}")
     info(f"process: done; results in {out}")
     return summary
+
+
+def _settings(opts: ProcessOptions, render_cfg: RenderConfig, specs: list[str]) -> dict:
+    return {"voxel grid R": opts.hull.resolution, "outside": opts.hull.outside,
+            "checkpoint": str(opts.checkpoint or DEFAULT_WEIGHTS), "temporal": ", ".join(specs) or "none",
+            "render": f"{render_cfg.quality.name}, {render_cfg.quality.samples} samples" if opts.render else "off"}
 
 
 def best_temporal(summary: dict) -> str | None:

@@ -2,7 +2,7 @@
 
 Every method's shadows are compared on the method's own canonical plane (its g and h): the
 reference meshes (the hull, and the true mesh when the sequence has one) are rasterised on
-that plane once per frame, plane and light (:class:`_References`), and those same rasters
+that plane once per frame, plane and light (:class:`References`), and those same rasters
 give the IoUs, the flicker and the temporal error. Keys of a frame's row, per light ``L``
 and method ``M`` (``cnn``, ``baseline_a``, ``baseline_b``, ``cnn_<temporal>``):
 
@@ -34,7 +34,7 @@ from temporal.flicker import temporal_error
 from temporal.textures import warp_to
 
 
-class _References:
+class References:
     """Reference meshes' canonical shadows on any plane, rasterised once per (plane, mesh)."""
 
     def __init__(self, scene: Scene, hulls: dict[int, HullFrame]):
@@ -69,7 +69,7 @@ class _References:
         self._cache = {k: v for k, v in self._cache.items() if k[1] >= f - 1}
 
 
-def score_frame(scene: Scene, preds: dict[str, Prediction], refs: _References, f: int) -> dict:
+def score_frame(scene: Scene, preds: dict[str, Prediction], refs: References, f: int) -> dict:
     """One frame's canonical IoU and Dice per light and method against each reference."""
     row: dict = {}
     if not preds:
@@ -88,7 +88,7 @@ def score_frame(scene: Scene, preds: dict[str, Prediction], refs: _References, f
     return row
 
 
-def temporal_row(scene: Scene, prev: dict[str, Prediction], cur: dict[str, Prediction], refs: _References,
+def temporal_row(scene: Scene, prev: dict[str, Prediction], cur: dict[str, Prediction], refs: References,
                  f0: int, f1: int) -> dict:
     """Flicker and temporal error of frame ``f1`` against ``f0``, on ``f1``'s planes (module docstring)."""
     row: dict = {}
@@ -129,7 +129,7 @@ def _root_row(scene: Scene, hull: HullFrame | None, preds: dict[str, Prediction]
 
 def score_sequence(scene: Scene, hulls: dict[int, HullFrame], preds: dict[int, dict[str, Prediction]]) -> dict:
     """The summary of ``scores.json``: per-frame rows (module docstring), flicker summaries, means."""
-    refs = _References(scene, hulls)
+    refs = References(scene, hulls)
     rows, prev_f = [], None
     for f in scene.frames:
         cur = preds.get(f, {})
