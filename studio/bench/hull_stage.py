@@ -192,6 +192,7 @@ def run_bench_hull_stage(cfg) -> dict:
             shutil.rmtree(stage_out, ignore_errors=True)
             info(f"pass {rep + 1}/{cfg.repeat}: pieces {sum(ms.values()) / n:.0f} ms/frame, hull_frame "
                  f"{hull_frame_passes[-1]:.0f} ms/frame, run_hull_stage {1e3 * stage_s[-1]:.0f} ms/frame")
+    heavy = [m for m in HEAVY if m in sys.modules]  # what the stage (and this bench) loaded, before open3d
     o3d = _open3d_baseline(scene, plan, frames[0]) if cfg.open3d else None
     load_after = load_average()
 
@@ -233,7 +234,7 @@ def run_bench_hull_stage(cfg) -> dict:
             "plus_scene_build": first_total + (probe_ms + scene_ms) / n,
             "plus_imports": first_total + (probe_ms + scene_ms + import_total) / n},
         "baseline": baseline, "frame_sizes": sizes,
-        "heavy_modules_loaded": [m for m in HEAVY if m in sys.modules],
+        "heavy_modules_loaded": heavy,
         "load_average_1min": [load_before, load_after], **machine_info(*VERSIONS),
     }
     doc["versions"] = {k: v for k, v in doc["versions"].items() if v is not None}

@@ -110,27 +110,6 @@ def _heights_on_vertical(camera: Camera, pixels, g, up) -> np.ndarray:
     return t
 
 
-def body_floor_point(mask, camera: Camera, g, floor: Plane | None = None) -> np.ndarray:
-    """(3,) float, world: the floor point below the silhouette's centre of mass.
-
-    The ray through the mask's centroid (``mask`` (H, W), subject = nonzero) passes the
-    vertical line through ``g`` (3,) world, the feet estimate; its closest point there,
-    dropped onto the floor, follows the body rather than whichever foot is lowest.
-    """
-    floor = floor or Plane.floor()
-    up, g = floor.normal, np.asarray(g, float)
-    rows, cols = np.nonzero(np.asarray(mask))
-    if len(rows) == 0:
-        raise InputError(f"camera {camera.name!r}: the mask is empty")
-    d = camera.rays(np.array([[cols.mean(), rows.mean()]]))[0]
-    w0, b = camera.center - g, d @ up
-    denom = 1.0 - b * b
-    if denom < 1e-9:  # looking straight down: the centroid ray is the vertical itself
-        return floor.project_points(camera.center)[0]
-    s = (b * (w0 @ up) - d @ w0) / denom  # the ray's point closest to the line g + t up
-    return floor.project_points(camera.center + s * d)[0]
-
-
 def texel_points(frame: CanonicalFrame, eye) -> np.ndarray:
     """(N*N, 3) float, world: the centre of every texel of the canonical plane facing ``eye`` (3,).
 

@@ -3,10 +3,12 @@
 Two steps, both offline (they look both ways):
 
 1. **The root track** (``cnn_track``). g from one camera jumps when the lowest mask pixel
-   switches feet, so the canonical frame jumps with it. Each frame's body-centre floor point
-   (:func:`studio.canonical.canonicalize.body_floor_point`: below the silhouette's centre of
-   mass) and h are smoothed by a robust Savitzky-Golay filter (:mod:`temporal.root_track`),
-   and the CNN predicts again on the smoothed frames.
+   switches feet, so the canonical frame jumps with it. The per-frame g and h are smoothed by
+   a robust Savitzky-Golay filter over 0.3 s (:mod:`temporal.root_track`), and the CNN
+   predicts again on the smoothed frames. The track follows the feet estimate the CNN was
+   trained with: a track of the floor point below the silhouette's centre of mass had a lower
+   g error (8.5 against 10.1 cm on a MakeHuman test body) but cost the CNN 0.03 IoU, because
+   the model learned the feet estimate's frames (docs/design.md, "Temporal smoothing").
 2. **The textures** (``cnn_<name>``): each ``--temporal`` smoother (:mod:`temporal.textures`:
    ``ema``, ``median``, ``flow``) runs on the tracked CNN's textures per light; neighbours are
    first warped onto each frame's plane by the planes' homography.
@@ -23,14 +25,13 @@ import numpy as np
 
 from calib.errors import InputError
 from calib.virtual import CanonicalFrame
-from studio.canonical.canonicalize import body_floor_point
 from studio.console import info, progress
 from studio.pipeline.cnn_stage import Prediction, cnn_frame, write_frames_json, write_textures
 from studio.pipeline.scene import Scene
 from temporal.root_track import robust_savgol
 from temporal.textures import parse_temporal, smooth
 
-TRACK_WINDOW_S = 0.5  # seconds: longer than a step, so that the track follows the body, not the feet
+TRACK_WINDOW_S = 0.3  # seconds (measured: 0.3 kept the CNN's IoU on a MakeHuman test body; 0.5 and 1.0 cost 0.01)
 
 
 def method_name(spec: str) -> str:
@@ -51,14 +52,11 @@ def parse_specs(specs) -> list[str]:
 
 
 def tracked_frames(scene: Scene, preds: dict[int, dict[str, Prediction]]) -> dict[int, CanonicalFrame]:
-    """frame -> the canonical frame on the smoothed root track (body-centre floor points and h)."""
+    """frame -> the canonical frame on the smoothed root track of the CNN's own g and h."""
     frames = [f for f in scene.frames if f in preds]
-    cam = scene.seq.rig[scene.mono]
     raw = [preds[f]["cnn"].canonical for f in frames]
-    centres = np.array([body_floor_point(scene.seq.mask(scene.mono, f), cam, c.g, scene.floor)
-                        for f, c in zip(frames, raw)])
-    h = np.array([c.h for c in raw])
-    g_s = robust_savgol(centres, scene.seq.fps, window_s=TRACK_WINDOW_S)
+    g, h = np.array([c.g for c in raw]), np.array([c.h for c in raw])
+    g_s = robust_savgol(g, scene.seq.fps, window_s=TRACK_WINDOW_S)
     h_s = robust_savgol(h, scene.seq.fps, window_s=TRACK_WINDOW_S)
     g_s[:, 2] = 0.0  # on the floor (z = 0 in the internal world)
     return {f: CanonicalFrame(g, float(hh), n=c.n, pad=c.pad, up=c.up) for f, g, hh, c in zip(frames, g_s, h_s, raw)}

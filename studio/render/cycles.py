@@ -53,7 +53,9 @@ def configure_cycles(scene, samples: int, denoise: bool, seed: int = 0, threads:
     scene.view_settings.look = "None"
     scene.view_settings.exposure = 0.0
     scene.view_settings.gamma = 1.0
-    scene.render.use_persistent_data = True
+    # no persistent data: with it, Cycles keeps rendering a gobo's first texture after its pixels
+    # change (tests/studio/test_render_fast.py); it saved nothing measurable (docs/render/README.md)
+    scene.render.use_persistent_data = False
 
 
 def render_array(scene, path: Path | None = None) -> np.ndarray:

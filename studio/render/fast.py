@@ -44,6 +44,7 @@ from studio.render.presets import Quality
 from studio.render.shadow_masks import EPS, bilinear, cast_receivers
 
 FAST_VARIANTS = ("none", "hull", "canonical", "temporal")
+INDIRECT = ("none", "scale")  # what the shadow does to the bounce light: nothing, or scale it (compose)
 
 
 def pinhole(camera: Camera) -> Camera:
@@ -143,6 +144,8 @@ class FastRenderer:
     Per frame: :meth:`set_frame` then :meth:`render`, like :class:`ShadowScene`; or
     :meth:`compose` with visibilities of your own.
 
+    ``indirect``: "scale" (default) also dims the bounce light by the fraction of the direct
+    light the shadows remove (:meth:`compose`); "none" is the plain ``full - (1 - V) direct``.
     One light may have ``power`` None (scaled per frame like ShadowScene's); several need fixed powers.
 
     Attributes: ``full`` (H, W, 3) float32, ``direct`` list of (H, W, 3) float32 per light,
@@ -152,7 +155,8 @@ class FastRenderer:
 
     def __init__(self, camera: Camera, layout: Layout, lights: list[LightSpec], quality: Quality, *,
                  static_samples: int | None = None, supersample: int = 2, light_samples: int = 16,
-                 seed: int = 0, threads: int = 0, texture_size: int = 128, static=None):
+                 seed: int = 0, threads: int = 0, texture_size: int = 128, static=None,
+                 indirect: str = "scale"):
         if not lights:
             raise InputError("fast render: at least one light is needed")
         self.camera = pinhole(camera)
@@ -175,6 +179,11 @@ class FastRenderer:
         w, h = self.camera.image_size
         if self.full.shape[:2] != (h, w) or len(self.direct) != len(self.lights):
             raise InputError("fast render: the static renders do not match the camera or the lights")
+        if indirect not in INDIRECT:
+            raise InputError(f"fast render: indirect must be one of {INDIRECT}, got {indirect!r}")
+        self.indirect = indirect
+        self._direct_total = max(float(sum(d.sum() for d in self.direct)), 1e-12)
+        self._indirect_img = np.maximum(self.full - sum(self.direct), 0.0).astype(np.float32)
         t1 = time.perf_counter()
         self._build_rays()
         self.build_seconds = {"cycles": t1 - t0, "rays": time.perf_counter() - t1}
@@ -283,11 +292,21 @@ class FastRenderer:
         return img, time.perf_counter() - t0
 
     def compose(self, visibilities) -> np.ndarray:
-        """(H, W, 3) float32: ``full - sum_k (1 - V_k) * direct[k]``, clipped at 0; V_k (H, W) or None (= 1)."""
+        """(H, W, 3) float32: ``full - sum_k (1 - V_k) * direct[k]``, clipped at 0; V_k (H, W) or None (= 1).
+
+        With ``indirect="scale"`` the bounce light (``full - sum_k direct[k]``) is also scaled down
+        by the fraction of the direct light (summed over the image) that the shadows remove: a
+        first-order stand-in for the light the shadowed receivers no longer bounce.
+        """
         img = self.full * np.float32(self._gain[0]) if self._gain[0] != 1 else self.full.copy()
+        lost = 0.0
         for v, d, g in zip(visibilities, self.direct, self._gain):
             if v is not None:
-                img -= (np.float32(g) * (1.0 - np.asarray(v, np.float32)))[..., None] * d
+                dark = (np.float32(g) * (1.0 - np.asarray(v, np.float32)))[..., None] * d
+                img -= dark
+                lost += float(dark.sum())
+        if self.indirect == "scale" and lost > 0:
+            img -= np.float32(lost / self._direct_total) * self._indirect_img * np.float32(self._gain[0])
         return np.maximum(img, 0.0, out=img)
 
     def hull_visibility(self, vertices, faces) -> list[np.ndarray]:

@@ -87,9 +87,9 @@ def load_process_outputs(seq_dir, process_dir, frames=None, width: int = 320):
 def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpec], casters: dict,
                            masks: dict, *, variants=("hull", "canonical"), preview: Quality | None = None,
                            reference_samples: int = 256, static_samples: int | None = None,
-                           supersample=(1, 2), light_samples: int = 16, repeats: int = 5,
+                           supersample=(1, 2), indirect=("none", "scale"), light_samples: int = 16, repeats: int = 5,
                            dilate_px: int = 2) -> dict:
-    """Time the fast render (each of ``supersample``) and a Cycles ``preview`` per frame and variant;
+    """Time the fast render (each of ``supersample`` x ``indirect``, keys ``fast_ss<n>_<indirect>``) and a Cycles ``preview`` per frame and variant;
     PSNR of each against a ``reference_samples`` Cycles render (denoised) of the same frame.
 
     ``casters``: frame -> {"hull": (V, F), "canonical": (CanonicalFrame, {light: texture})}; ``masks``:
@@ -107,22 +107,26 @@ def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpe
     c0 = casters[min(casters)]["canonical"][0].center
     lights = [l if l.power is not None else replace(l, power=l.watts(c0)) for l in lights]
     supersample = tuple(int(s) for s in np.atleast_1d(supersample))
+    indirect = tuple(indirect)
     frames = sorted(casters)
     out: dict = {"image_size": list(camera.image_size), "preview": vars(preview),
                  "reference_samples": reference_samples, "frames": frames, "variants": list(variants),
                  "light_samples": light_samples}
     # fast: one build (Cycles static renders) per camera / layout / lights; the ray sets per supersample
     t0 = time.perf_counter()
-    fast = {supersample[0]: FastRenderer(camera, layout, lights, preview, static_samples=static_samples,
-                                         supersample=supersample[0], light_samples=light_samples)}
-    static = (fast[supersample[0]].full, fast[supersample[0]].direct)
-    for n in supersample[1:]:
-        fast[n] = FastRenderer(camera, layout, lights, preview, static=static, supersample=n,
-                               light_samples=light_samples)
-    out["fast_build_seconds"] = {"total": time.perf_counter() - t0,
-                                 **{f"rays_ss{n}": fr.build_seconds["rays"] for n, fr in fast.items()},
-                                 "cycles": fast[supersample[0]].build_seconds["cycles"]}
-    out["static_samples"] = fast[supersample[0]].static_samples
+    first = FastRenderer(camera, layout, lights, preview, static_samples=static_samples,
+                         supersample=supersample[0], light_samples=light_samples, indirect=indirect[0])
+    static = (first.full, first.direct)
+    fast = {}
+    for n in supersample:
+        for ind in indirect:
+            fast[f"fast_ss{n}_{ind}"] = first if (n, ind) == (supersample[0], indirect[0]) else FastRenderer(
+                camera, layout, lights, preview, static=static, supersample=n, light_samples=light_samples,
+                indirect=ind)
+    out["fast_build_seconds"] = {"total": time.perf_counter() - t0, "cycles": first.build_seconds["cycles"],
+                                 **{f"rays_ss{n}": fr.build_seconds["rays"] for n, fr in
+                                    ((n, fast[f"fast_ss{n}_{indirect[0]}"]) for n in supersample)}}
+    out["static_samples"] = first.static_samples
     fast_imgs, fast_secs = {}, {}
     for n, fr in fast.items():
         for f in frames:
@@ -159,19 +163,18 @@ def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpe
             r = distort_render(ref[f, v][0], camera)
             row = {"frame": f, "variant": v, "reference_seconds": ref[f, v][1],
                    "cycles_preview": {"seconds": cyc[f, v][1], **_scores(distort_render(cyc[f, v][0], camera), r, where)}}
-            for n in supersample:
-                row[f"fast_ss{n}"] = {"seconds": fast_secs[n, f, v],
-                                      **_scores(distort_render(fast_imgs[n, f, v], camera), r, where)}
+            for n in fast:
+                row[n] = {"seconds": fast_secs[n, f, v], **_scores(distort_render(fast_imgs[n, f, v], camera), r, where)}
             row["pixels"] = int(where.sum())
             rows.append(row)
     out["rows"] = rows
-    keys = ["cycles_preview"] + [f"fast_ss{n}" for n in supersample]
+    keys = ["cycles_preview"] + list(fast)
     out["mean"] = {v: {k: {m: float(np.mean([r[k][m] for r in rows if r["variant"] == v]))
                            for m in ("seconds", "psnr_linear", "psnr_srgb")} for k in keys} for v in variants}
     for v in variants:
-        for n in supersample:
-            m = out["mean"][v]
-            m[f"fast_ss{n}"]["speedup"] = m["cycles_preview"]["seconds"] / m[f"fast_ss{n}"]["seconds"]
+        m = out["mean"][v]
+        for n in fast:
+            m[n]["speedup"] = m["cycles_preview"]["seconds"] / m[n]["seconds"]
     return out
 
 

@@ -74,17 +74,3 @@ def test_empty_mask_and_size_mismatch_are_input_errors():
     with pytest.raises(InputError, match="mask is"):
         estimate_subject(np.zeros((10, 10), bool), cam)
 
-
-def test_body_floor_point_is_below_the_centre_of_mass_not_the_lowest_foot():
-    from calib.camera import Camera
-    from recon.raster import rasterize_silhouette
-    from studio.canonical.canonicalize import body_floor_point
-    import trimesh
-
-    cam = Camera.look_at([4.0, 0.0, 1.5], [0, 0, 0.9], image_size=(160, 120), fov_deg=50, name="c")
-    body = trimesh.creation.box([0.3, 0.3, 1.7])
-    body.apply_translation([0.0, 0.4, 0.85])  # the body stands at y = 0.4
-    mask = rasterize_silhouette(body.vertices, body.faces, cam)
-    g_feet = np.array([0.0, 0.1, 0.0])  # a feet estimate 30 cm off sideways
-    p = body_floor_point(mask, cam, g_feet)
-    assert abs(p[2]) < 1e-9 and abs(p[1] - 0.4) < 0.03

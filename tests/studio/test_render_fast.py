@@ -24,7 +24,7 @@ TINY = quality("tiny", samples=2, denoise=False)
 @pytest.fixture(scope="module")
 def fast():
     layout = default_layout(G, H, KEY.L, CAM.center)
-    fr = FastRenderer(CAM, layout, [KEY], TINY, static_samples=2)
+    fr = FastRenderer(CAM, layout, [KEY], TINY, static_samples=2, indirect="none")
     frame = CanonicalFrame(G, H, n=128)
     v, f = standins.standing_figure(G, H, facing_deg=-60)
     tex = canonical_shadow(v, f, frame, KEY.L).astype(np.uint8) * 255
@@ -129,3 +129,34 @@ def test_sampling_helpers():
     p = light_points(LightSpec(position=(0, 0, 1), radius=0.2), 16)
     assert p.shape == (16, 2) and np.all(np.hypot(*p.T) <= 1 + 1e-9)
     assert light_points(LightSpec(position=(0, 0, 1)), 16).shape == (1, 2)
+
+
+def test_indirect_scale(fast):
+    fr0, layout, frame, _, tex = fast
+    fr = FastRenderer(CAM, layout, [KEY], TINY, static=(fr0.full, fr0.direct), indirect="scale")
+    fr.set_frame(frame, {"key": np.zeros_like(tex)})
+    np.testing.assert_allclose(fr.render("canonical")[0], fr.full, atol=1e-6)  # no shadow: nothing changes
+    fr.set_frame(frame, {"key": tex})
+    plain = fr0.compose([fr0.gobo_visibility(0, frame, tex)])
+    scaled = fr.render("canonical")[0]
+    assert np.all(scaled <= plain + 1e-6) and scaled.sum() < plain.sum()
+    # every light blocked: no direct light and so no bounce light either
+    assert np.abs(fr.compose([np.zeros((48, 64))])).max() < 1e-5
+    with pytest.raises(Exception):
+        FastRenderer(CAM, layout, [KEY], TINY, static=(fr0.full, fr0.direct), indirect="bogus")
+
+
+def test_cycles_gobo_texture_follows_updates(fast):
+    """A gobo's new texture reaches Cycles (persistent data kept the first one: the reference renders
+    of every later frame had the first frame's shadow)."""
+    from studio.render.scene import ShadowScene
+
+    _, layout, frame, _, tex = fast
+    ss = ShadowScene(CAM, layout, [KEY], samples=1, denoise=False)
+    none, _ = ss.render("none")
+    ss.set_frame(frame, {"key": tex})
+    shadowed, _ = ss.render("canonical")
+    ss.set_frame(frame, {"key": np.zeros_like(tex)})
+    cleared, _ = ss.render("canonical")
+    assert np.abs(shadowed - none).sum() > 1
+    np.testing.assert_allclose(cleared, none, atol=1e-6)
