@@ -29,6 +29,9 @@ class ProcessConfig:
                                             "cannot tell) or carve", default="keep")
     frames: list[int] | None = arg("only these frame indices (default: all)", default=None)
     render: bool = arg("render the Cycles comparison (none / hull / canonical)", default=True)
+    render_mode: Literal["cycles", "fast"] = arg("renders: cycles (a path trace per frame) or fast (the static "
+                                                 "scene path-traced once, shadows ray-cast per frame)",
+                                                 default="cycles")
     report: bool = arg("write the videos, charts and report.html", default=True)
     preset: Literal["tiny", "preview", "final"] = arg("render quality preset", default="preview")
     width: int | None = arg("override the preset's render width", default=None)
@@ -49,7 +52,7 @@ def run_process_command(cfg: ProcessConfig) -> None:
     run_process(ProcessOptions(scene=request, out=Path(out), hull=HullConfig(resolution=cfg.resolution,
                                                                              outside=cfg.outside),
                                checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render,
-                               report=cfg.report, preset=cfg.preset,
+                               report=cfg.report, render_mode=cfg.render_mode, preset=cfg.preset,
                                width=cfg.width, samples=cfg.samples, force=cfg.force))
 
 

@@ -55,6 +55,7 @@ class ProcessOptions:
     checkpoint: Path | None = None
     temporal: list[str] = field(default_factory=lambda: ["none"])
     render: bool = True
+    render_mode: str = "cycles"
     report: bool = True
     preset: str = "preview"
     width: int | None = None
@@ -95,6 +96,7 @@ def run_process(opts: ProcessOptions) -> dict:
     specs = parse_specs(opts.temporal)
     scene = build_scene(opts.scene)
     render_cfg = RenderConfig(quality(opts.preset, opts.width, opts.samples, None), texture_size=n,
+                              mode=opts.render_mode,
                               variants=["none", "hull"] + (["canonical"] if predictor else [])
                               + (["temporal"] if predictor and specs else []))
     if opts.render:
@@ -134,7 +136,8 @@ def run_process(opts: ProcessOptions) -> dict:
 def _settings(opts: ProcessOptions, render_cfg: RenderConfig, specs: list[str]) -> dict:
     return {"voxel grid R": opts.hull.resolution, "outside": opts.hull.outside,
             "checkpoint": str(opts.checkpoint or DEFAULT_WEIGHTS), "temporal": ", ".join(specs) or "none",
-            "render": f"{render_cfg.quality.name}, {render_cfg.quality.samples} samples" if opts.render else "off"}
+            "render": (f"{opts.render_mode}, {render_cfg.quality.name}, {render_cfg.quality.samples} samples"
+                       if opts.render else "off")}
 
 
 def best_temporal(summary: dict) -> str | None:

@@ -28,6 +28,7 @@ from studio.render import shadow_masks as sm
 from studio.render.blender_camera import blender_intrinsics, distort_render
 from studio.render.composite import composite
 from studio.render.cycles import to_srgb8
+from studio.render.fast import FastRenderer
 from studio.render.gobo import gobo_distance
 from studio.render.layout import default_layout, load_layout, receivers
 from studio.render.presets import Quality
@@ -40,7 +41,9 @@ GOBO_VARIANTS = ("canonical", "temporal")
 @dataclass
 class RenderConfig:
     """Attributes: quality preset; variants (none / hull / canonical / temporal); an optional
-    scene.json layout; multi_light "superpose" or "link"; masks: write scene-space masks and IoU."""
+    scene.json layout; multi_light "superpose" or "link"; masks: write scene-space masks and IoU;
+    mode: "cycles" (a path trace per frame and variant) or "fast" (the static scene path-traced
+    once, then a ray cast per frame: :mod:`studio.render.fast`)."""
 
     quality: Quality
     variants: list[str] = field(default_factory=lambda: ["none", "hull", "canonical"])
@@ -48,6 +51,7 @@ class RenderConfig:
     multi_light: str = "superpose"
     masks: bool = True
     texture_size: int = 128
+    mode: str = "cycles"
 
 
 @dataclass(eq=False)
@@ -69,6 +73,8 @@ def check_render(scene: Scene, cfg: RenderConfig) -> None:
         raise InputError("render: no camera to render from")
     if not scene.lights:
         raise InputError("render: at least one light is needed")
+    if cfg.mode not in ("cycles", "fast"):
+        raise InputError(f"render: mode must be cycles or fast, got {cfg.mode!r}")
     for v in cfg.variants:
         if v not in VARIANTS:
             raise InputError(f"render: unknown variant {v!r} (choose from {', '.join(VARIANTS)})")
@@ -89,12 +95,14 @@ def _layout(scene: Scene, cfg: RenderConfig, first: FrameShadows, camera):
     return load_layout(cfg.scene_json, layout) if cfg.scene_json else layout
 
 
-def build_shadow_scene(scene: Scene, cfg: RenderConfig, first: FrameShadows):
-    """The Blender scene (:class:`studio.render.scene.ShadowScene`) of the render camera, the layout
-    around ``first`` frame's subject, and the scene's lights."""
-
+def build_shadow_scene(scene: Scene, cfg: RenderConfig, first: FrameShadows, mode: str = "cycles"):
+    """The renderer of the render camera, with the layout around ``first`` frame's subject and the
+    scene's lights: a Blender scene (:class:`studio.render.scene.ShadowScene`), or for ``fast`` a
+    :class:`studio.render.fast.FastRenderer` (same ``set_frame`` / ``render``)."""
     camera = cfg.quality.render_camera(scene.seq.rig[scene.mono])
     layout = _layout(scene, cfg, first, camera)
+    if mode == "fast":
+        return FastRenderer(camera, layout, scene.lights, cfg.quality, texture_size=cfg.texture_size)
     return ShadowScene(camera, layout, scene.lights, samples=cfg.quality.samples, denoise=cfg.quality.denoise,
                        texture_size=cfg.texture_size, multi_light=cfg.multi_light)
 
@@ -111,10 +119,10 @@ def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameSh
     if not frames:
         raise InputError(f"render: no frame to render in {scene.seq.root}")
     t0 = time.perf_counter()
-    ss = build_shadow_scene(scene, cfg, shadows[frames[0]])
-    camera, layout = ss.camera, ss.layout
+    ss = build_shadow_scene(scene, cfg, shadows[frames[0]], cfg.mode)
+    camera, layout = cfg.quality.render_camera(scene.seq.rig[scene.mono]), ss.layout
     build_s = time.perf_counter() - t0
-    info(f"render: {scene.mono} at {camera.width}x{camera.height}, {cfg.quality.samples} samples, "
+    info(f"render ({cfg.mode}): {scene.mono} at {camera.width}x{camera.height}, {cfg.quality.samples} samples, "
          f"{len(frames)} frames x {len(cfg.variants)} variants, scene built in {build_s:.2f} s")
     masks = SceneMasks(scene, camera, layout) if cfg.masks else None
     records = []
@@ -125,7 +133,8 @@ def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameSh
         if on_frame is not None:
             on_frame(f, images)
         records.append(rec)
-    summary = {"camera": scene.mono, "image_size": list(camera.image_size), "quality": vars(cfg.quality),
+    summary = {"camera": scene.mono, "mode": cfg.mode, "image_size": list(camera.image_size),
+               "quality": vars(cfg.quality),
                "variants": cfg.variants, "lights": [vars(s) for s in scene.lights],
                "multi_light": cfg.multi_light, "layout": layout.to_json(), "build_seconds": build_s,
                "frames": records,
@@ -145,10 +154,11 @@ def _render_frame(scene, cfg, ss, camera, f: int, shadows: FrameShadows, out: Pa
     if camera.image_size != scene.seq.rig[scene.mono].image_size:
         mask = cv2.resize(mask, camera.image_size, interpolation=cv2.INTER_AREA)
         rgb = None if rgb is None else cv2.resize(rgb, camera.image_size, interpolation=cv2.INTER_AREA)
+    anchor = next(iter(shadows.gobos.values()))[0] if shadows.gobos else None  # places the lights alike
     for v in cfg.variants:
         if v in GOBO_VARIANTS and v not in shadows.gobos:
             raise InputError(f"render: frame {f} has no {v!r} shadow")
-        frame, tex = shadows.gobos.get(v, (None, None))
+        frame, tex = shadows.gobos.get(v, (anchor, None))
         t1 = time.perf_counter()
         ss.set_frame(frame, tex, shadows.hull if v == "hull" else None)
         img, seconds = ss.render(v)
