@@ -60,14 +60,20 @@ def run_process_command(cfg: ProcessConfig) -> None:
 class DemoConfig:
     out: Path = arg("output folder", positional=True, default=Path("studio_demo"))
     character: str = arg("character (CesiumMan, RobotExpressive, makehuman:mh00, ...)", default="CesiumMan")
-    frames: int = arg("frames to synthesise", default=6)
+    frames: int = arg("frames to synthesise", default=48)
     cameras: int = arg("cameras in the ring", default=8)
     size: str = arg("image size WxH of the synthetic cameras", default="320x240")
     preset: Literal["tiny", "preview", "final"] = arg("render quality preset", default="preview")
+    render_mode: Literal["cycles", "fast"] = arg("renders: fast (ray-cast shadows over one static Cycles "
+                                                 "render) or cycles (a path trace per frame)", default="fast")
+    temporal: list[str] = arg("temporal smoothers to run and score",
+                              default_factory=lambda: ["median:window=9", "ema:alpha=0.3,offline=true", "flow"])
     force: bool = arg("overwrite an existing demo folder", default=False)
 
 
 def run_demo(cfg: DemoConfig) -> None:
+    import time
+
     from calib.fileio import check_writable
     from studio.cliargs import parse_size
     from studio.console import info
@@ -77,14 +83,15 @@ def run_demo(cfg: DemoConfig) -> None:
     from studio.synth.ring import RingSpec
     from studio.synth.sequence import SequenceSpec, write_sequence
 
+    t0 = time.perf_counter()
     out = check_writable(cfg.out, cfg.force)
     seq = out / "sequence"
     spec = SequenceSpec(frames=cfg.frames, ring=RingSpec(n=cfg.cameras, image_size=parse_size(cfg.size)))
     info(f"demo: synthesising {cfg.frames} frames of {cfg.character} seen by {cfg.cameras} cameras")
     write_sequence(seq, make_character(cfg.character), spec, force=cfg.force)
     run_process(ProcessOptions(scene=SceneRequest(seq_dir=seq), out=out / "process", preset=cfg.preset,
-                               force=cfg.force))
-    info(f"demo: renders in {out / 'process' / 'render'}, scores in {out / 'process' / 'scores.json'}")
+                               render_mode=cfg.render_mode, temporal=cfg.temporal, force=cfg.force))
+    info(f"demo: done in {time.perf_counter() - t0:.0f} s; open {out / 'process' / 'report.html'}")
 
 
 COMMANDS = [

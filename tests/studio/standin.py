@@ -78,3 +78,19 @@ class StandInSource:
     def character(self, body_id, motion, variant=0):
         scale, width = self.bodies[body_id]
         return StandInPerson(scale, width, self.motions[motion])
+
+
+def tiny_dataset_config():
+    """The tiny dataset configuration the dataset tests share (32 texels, 96x72 views, b1/m2 held out)."""
+    from studio.synth.dataset import DatasetConfig
+
+    return DatasetConfig(n=32, image_size=(96, 72), poses_per_character=2, views_per_pose=4, shard_size=8,
+                         test_bodies=("b1",), test_motions=("m2",))
+
+
+def make_tiny_dataset(out, n_train: int = 16, n_test: int = 8):
+    """A tiny stand-in dataset at ``out`` (:func:`tiny_dataset_config`); returns ``out``."""
+    from studio.synth.dataset import generate_dataset
+
+    generate_dataset(out, StandInSource(), tiny_dataset_config(), n_train=n_train, n_test=n_test)
+    return out

@@ -6,17 +6,14 @@ import pytest
 from calib.errors import InputError
 from studio.canonical.data import load_split, unpack_masks
 from studio.synth.dataset import DatasetConfig, generate_dataset, generate_shard
-from tests.studio.standin import StandInSource
+from tests.studio.standin import StandInSource, make_tiny_dataset, tiny_dataset_config
 
-CFG = DatasetConfig(n=32, image_size=(96, 72), poses_per_character=2, views_per_pose=4, shard_size=8,
-                    test_bodies=("b1",), test_motions=("m2",))
+CFG = tiny_dataset_config()
 
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
-    out = tmp_path_factory.mktemp("ds")
-    generate_dataset(out, StandInSource(), CFG, n_train=16, n_test=8)
-    return out
+    return make_tiny_dataset(tmp_path_factory.mktemp("ds"))
 
 
 def test_layout_and_entries(dataset):
