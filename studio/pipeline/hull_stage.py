@@ -15,6 +15,7 @@ writes the outputs (never the way the next stage gets its input)::
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
@@ -138,9 +139,15 @@ def plan_hull(scene: Scene, cfg: HullConfig) -> HullPlan:
 
 def hull_frame(scene: Scene, plan: HullPlan, f: int, masks) -> HullFrame:
     """One frame's :class:`HullFrame` from the hull cameras' ``masks`` (list of (H, W) bool)."""
-    cams, cfg = scene.hull_cams(), plan.config
     t0 = time.perf_counter()
-    r = reconstruct_frame(cams, masks, scene.floor, plan.options, where=f"frame {f}: ")
+    r = reconstruct_frame(scene.hull_cams(), masks, scene.floor, plan.options, where=f"frame {f}: ")
+    return finish_frame(scene, plan, f, r, t0)
+
+
+def finish_frame(scene: Scene, plan: HullPlan, f: int, r, t0: float) -> HullFrame:
+    """The rest of :func:`hull_frame` after carving and meshing (``r``: a :class:`recon.frame.FrameHull`,
+    started at ``t0``): decimation, the canonical shadows, the frame's record."""
+    cams, cfg = scene.hull_cams(), plan.config
     t1 = time.perf_counter()
     mesh = decimate(r.mesh, plan.resolution.triangle_budget(r.mesh.area())) if cfg.decimate else r.mesh
     mesh = Mesh(mesh.vertices.astype(np.float32).astype(float), mesh.faces)  # exactly the PLY's vertices
@@ -163,21 +170,27 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None) -> Hu
     """Every frame's hull (skipping, and listing, frames with an empty mask or no hull); writes ``out``."""
     plan = plan_hull(scene, cfg)
     frames, skipped = {}, []
-    for f in progress(scene.frames, total=len(scene.frames), description="visual hulls"):
-        masks, empty = _masks(scene, f)
-        if empty:
-            warn(f"frame {f}: the mask is empty in camera(s) {', '.join(empty)}; frame skipped")
-            skipped.append({"frame": f, "why": f"empty mask: {', '.join(empty)}"})
-            continue
-        try:
-            frames[f] = hull_frame(scene, plan, f, masks)
-        except InputError as e:
-            warn(f"{e}; frame skipped")
-            skipped.append({"frame": f, "why": str(e)})
-            continue
-        if out is not None:
-            _write_frame(scene, out, frames[f])
-    result = HullResult(frames, skipped, plan)
+    # frame f's decimation and shadows (which release the GIL in part) overlap frame f + 1's carving
+    with ThreadPoolExecutor(max_workers=1) as finisher:
+        pending = []
+        for f in progress(scene.frames, total=len(scene.frames), description="visual hulls"):
+            masks, empty = _masks(scene, f)
+            if empty:
+                warn(f"frame {f}: the mask is empty in camera(s) {', '.join(empty)}; frame skipped")
+                skipped.append({"frame": f, "why": f"empty mask: {', '.join(empty)}"})
+                continue
+            t0 = time.perf_counter()
+            try:
+                r = reconstruct_frame(scene.hull_cams(), masks, scene.floor, plan.options, where=f"frame {f}: ")
+            except InputError as e:
+                warn(f"{e}; frame skipped")
+                skipped.append({"frame": f, "why": str(e)})
+                continue
+            pending.append(finisher.submit(_finish_and_write, scene, plan, f, r, t0, out))
+        for job in pending:
+            hf = job.result()
+            frames[hf.frame] = hf
+    result = HullResult(dict(sorted(frames.items())), sorted(skipped, key=lambda s: s["frame"]), plan)
     _warn_outside(result, cfg.outside)
     if out is not None:
         write_json_atomic(out / "subject.json", subject_summary(scene, result), force=True)
@@ -189,6 +202,13 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None) -> Hu
     note = f", {len(skipped)} frame(s) skipped (listed in subject.json)" if skipped else ""
     info(f"{len(frames)} hull(s) (carving {ms:.1f} ms/frame on average){note}")
     return result
+
+
+def _finish_and_write(scene: Scene, plan: HullPlan, f: int, r, t0: float, out: Path | None) -> HullFrame:
+    hf = finish_frame(scene, plan, f, r, t0)
+    if out is not None:
+        _write_frame(scene, out, hf)
+    return hf
 
 
 def _write_frame(scene: Scene, out: Path, hf: HullFrame) -> None:
