@@ -19,6 +19,7 @@ from calib.plane import Plane
 from recon.raster import rasterize_silhouette
 from reports.charts import theta_chart as chart
 from reports.metrics import binned_mean, defined_mean, dice, iou, root_errors, summarize
+from reports.overlay import error_overlay
 from studio.bench.eval_split import METHODS, set_torch_threads
 from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
@@ -95,22 +96,13 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
             "rows": rows}, examples
 
 
-def overlay(truth, pred) -> np.ndarray:
-    """(N, N) truth and prediction -> (N, N, 3) uint8 RGB: white both, red truth only, cyan prediction only."""
-    t, p = np.asarray(truth) >= 0.5, np.asarray(pred) >= 0.5
-    img = np.zeros(t.shape + (3,), np.uint8)
-    img[t & p] = 255
-    img[t & ~p] = (255, 0, 0)
-    img[~t & p] = (0, 255, 255)
-    return img
-
-
 def example_grid(examples: list[dict], path, methods=METHODS):
-    """A PNG: per camera and light, the canonical mask, then each method over the truth (:func:`overlay`)."""
+    """A PNG: per camera and light, the canonical mask, then each method over the truth
+    (:func:`reports.overlay.error_overlay`)."""
     rows = []
     for e in examples:
         tiles = [np.repeat((np.asarray(e["canon"]) >= 0.5).astype(np.uint8)[..., None] * 255, 3, -1)]
-        tiles += [overlay(e["truth"], e[m]) for m in methods]
+        tiles += [error_overlay(e[m], e["truth"]) for m in methods]
         rows.append(np.concatenate([np.pad(t, ((1, 1), (1, 1), (0, 0)), constant_values=128) for t in tiles], 1))
     return write_image_atomic(path, np.concatenate(rows, 0))
 

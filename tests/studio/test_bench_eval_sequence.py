@@ -45,12 +45,3 @@ def test_sequence_eval_scores_every_method_and_the_subject(sequence, tmp_path):
     assert grid.shape == (2 * 3 * 34, 4 * 34, 3)  # cameras x lights rows; mask + 3 methods, 32 px + border
     assert cv2.imread(str(out / "theta_iou.png")) is not None
 
-
-def test_overlay_colours():
-    import numpy as np
-
-    from studio.bench.eval_sequence import overlay
-
-    t = np.array([[1, 1, 0, 0]], float)
-    p = np.array([[1, 0, 1, 0]], float)
-    np.testing.assert_array_equal(overlay(t, p)[0], [[255, 255, 255], [255, 0, 0], [0, 255, 255], [0, 0, 0]])
