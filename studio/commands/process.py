@@ -33,6 +33,8 @@ class ProcessConfig:
                                                  "scene path-traced once, shadows ray-cast per frame)",
                                                  default="cycles")
     report: bool = arg("write the videos, charts and report.html", default=True)
+    sweep: bool = arg("also time and score the hull at other voxel resolutions and camera counts (on 6 "
+                      "frames) for the speed-against-accuracy chart", default=False)
     preset: Literal["tiny", "preview", "final"] = arg("render quality preset", default="preview")
     width: int | None = arg("override the preset's render width", default=None)
     samples: int | None = arg("override the preset's samples per pixel", default=None)
@@ -52,7 +54,7 @@ def run_process_command(cfg: ProcessConfig) -> None:
     run_process(ProcessOptions(scene=request, out=Path(out), hull=HullConfig(resolution=cfg.resolution,
                                                                              outside=cfg.outside),
                                checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render,
-                               report=cfg.report, render_mode=cfg.render_mode, preset=cfg.preset,
+                               report=cfg.report, render_mode=cfg.render_mode, sweep=cfg.sweep, preset=cfg.preset,
                                width=cfg.width, samples=cfg.samples, force=cfg.force))
 
 
@@ -90,7 +92,7 @@ def run_demo(cfg: DemoConfig) -> None:
     info(f"demo: synthesising {cfg.frames} frames of {cfg.character} seen by {cfg.cameras} cameras")
     write_sequence(seq, make_character(cfg.character), spec, force=cfg.force)
     run_process(ProcessOptions(scene=SceneRequest(seq_dir=seq), out=out / "process", preset=cfg.preset,
-                               render_mode=cfg.render_mode, temporal=cfg.temporal, force=cfg.force))
+                               render_mode=cfg.render_mode, temporal=cfg.temporal, sweep=True, force=cfg.force))
     info(f"demo: done in {time.perf_counter() - t0:.0f} s; open {out / 'process' / 'report.html'}")
 
 

@@ -38,6 +38,7 @@ from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_rende
 from studio.pipeline.report_stage import SideBySide, write_outputs
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
 from studio.pipeline.scores import References, score_sequence, scores_csv
+from studio.pipeline.sweep import run_sweep
 from studio.pipeline.temporal_stage import parse_specs, run_temporal_stage
 from studio.render.presets import quality
 
@@ -57,6 +58,7 @@ class ProcessOptions:
     render: bool = True
     render_mode: str = "cycles"
     report: bool = True
+    sweep: bool = False
     preset: str = "preview"
     width: int | None = None
     samples: int | None = None
@@ -106,7 +108,8 @@ def run_process(opts: ProcessOptions) -> dict:
          f"{len(scene.frames)} frames, monocular camera {scene.mono}, {len(scene.lights)} light(s), "
          f"canonical texture {n}x{n}")
     timer.lap("scene")
-    hulls = run_hull_stage(scene, HullConfig(**{**vars(opts.hull), "texture_size": n}), out / "recon").frames
+    hull_cfg = HullConfig(**{**vars(opts.hull), "texture_size": n})
+    hulls = run_hull_stage(scene, hull_cfg, out / "recon").frames
     timer.lap("recon")
     preds = run_cnn_stage(scene, predictor, out / "cnn") if predictor else {}
     timer.lap("cnn")
@@ -116,6 +119,9 @@ def run_process(opts: ProcessOptions) -> dict:
     summary = score_sequence(scene, hulls, preds)
     summary["best_temporal"] = best_temporal(summary)
     timer.lap("scores")
+    if opts.sweep:
+        summary["sweep"] = run_sweep(scene, hull_cfg, hulls)
+        timer.lap("sweep")
     _write_scores(out, summary, timer, len(scene.frames))
     side = SideBySide(scene, summary) if opts.report else None
     if opts.render:

@@ -147,7 +147,7 @@ def speed_accuracy_points(summary: dict) -> list[dict]:
                            "seconds_per_frame": ms / 1e3, "score": float(np.mean(ious))})
     hull = [means.get(f"{l}/hull_vs_truth_iou") for l in lights]
     hull = [v for v in hull if v is not None and v == v]
-    if ref == "truth" and hull and median_ms("hull_ms"):
+    if ref == "truth" and hull and median_ms("hull_ms") and not summary.get("sweep"):
         points.append({"label": "hull", "group": "hull", "seconds_per_frame": median_ms("hull_ms") / 1e3,
                        "score": float(np.mean(hull))})
     return points + list(summary.get("sweep", []))
