@@ -126,6 +126,8 @@ def run_process(opts: ProcessOptions) -> dict:
     side = SideBySide(scene, summary) if opts.report else None
     if opts.render:
         shadows = _frame_shadows(scene, hulls, preds, summary["best_temporal"])
+        if summary["best_temporal"] is None:  # e.g. a single frame: nothing was smoothed
+            render_cfg.variants = [v for v in render_cfg.variants if v != "temporal"]
         run_render_stage(scene, render_cfg, shadows, out / "render", on_frame=side)
         timer.lap("render")
         _write_scores(out, summary, timer, len(scene.frames))

@@ -75,6 +75,9 @@ def check_render(scene: Scene, cfg: RenderConfig) -> None:
         raise InputError("render: at least one light is needed")
     if cfg.mode not in ("cycles", "fast"):
         raise InputError(f"render: mode must be cycles or fast, got {cfg.mode!r}")
+    if cfg.mode == "fast" and len(scene.lights) > 1 and any(s.power is None for s in scene.lights):
+        raise InputError("render: --render-mode fast with several lights needs a fixed power per light "
+                         "(give \"power\" in lights.json)")
     for v in cfg.variants:
         if v not in VARIANTS:
             raise InputError(f"render: unknown variant {v!r} (choose from {', '.join(VARIANTS)})")

@@ -65,3 +65,13 @@ def test_unknown_temporal_method_is_one_line(tiny, tmp_path, capsys):
                  "--temporal", "blur"]) == 1
     err = capsys.readouterr().err
     assert "blur" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_one_frame_with_temporal_smoothing_renders_without_a_temporal_variant(tiny, tmp_path):
+    seq, ckpt = tiny
+    out = tmp_path / "out"
+    assert main(["process", str(seq), "--out", str(out), "--checkpoint", str(ckpt), "--resolution", "32",
+                 "--frames", "1", "--temporal", "ema", "--preset", "tiny", "--samples", "1", "--no-report"]) == 0
+    scores = json.loads((out / "scores.json").read_text())
+    assert scores["best_temporal"] is None and scores["methods"] == ["cnn", "baseline_a", "baseline_b"]
+    assert not (out / "render" / "temporal").exists() and (out / "render" / "canonical" / "000001.png").is_file()
