@@ -117,9 +117,11 @@ def median(textures, frames, light, window: int = 5) -> np.ndarray:
 FLOW_METHODS = ("dis", "farneback")
 
 
-def _dense_flow(ref, mov, method: str, blur: float) -> np.ndarray:
+def _dense_flow(ref, mov, method: str, blur: float, smooth: float = 0.0) -> np.ndarray:
     """(N, N) float ref and mov (NaN = unknown, read as 0) -> (N, N, 2) float32 flow f in pixels
-    with ``ref(x) ~ mov(x + f(x))``; both are blurred by a Gaussian of ``blur`` px first."""
+    with ``ref(x) ~ mov(x + f(x))``; both are blurred by a Gaussian of ``blur`` px first, and the
+    flow itself by one of ``smooth`` px after (0: not), so that it follows the body's motion and
+    not each frame's outline noise."""
     def u8(a):
         a = np.nan_to_num(a, nan=0.0).astype(np.float32)
         if blur > 0:
@@ -127,9 +129,10 @@ def _dense_flow(ref, mov, method: str, blur: float) -> np.ndarray:
         return np.clip(a * 255 + 0.5, 0, 255).astype(np.uint8)
     a, b = u8(ref), u8(mov)
     if method == "dis":
-        dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
-        return dis.calc(a, b, None)
-    return cv2.calcOpticalFlowFarneback(a, b, None, 0.5, 3, 9, 3, 5, 1.1, 0)
+        f = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM).calc(a, b, None)
+    else:
+        f = cv2.calcOpticalFlowFarneback(a, b, None, 0.5, 3, 9, 3, 5, 1.1, 0)
+    return cv2.GaussianBlur(f, (0, 0), smooth) if smooth > 0 else f
 
 
 def _follow(mov, f) -> np.ndarray:
@@ -141,19 +144,21 @@ def _follow(mov, f) -> np.ndarray:
 
 
 def flow(textures, frames, light, window: int = 5, sigma: float = 1.5, residual: float = 0.25,
-         blur: float = 1.5, method: str = "dis") -> np.ndarray:
+         blur: float = 1.5, method: str = "dis", smooth: float = 0.0) -> np.ndarray:
     """Motion-aware average: neighbours warped onto frame t by the plane homography, then by
     dense optical flow (``method`` ``dis`` or ``farneback``) from frame t to each, then averaged.
 
     ``window``: frames centred on t (clipped at the ends); ``sigma``: the Gaussian time weight's
     width in frames; ``residual``: a neighbour's pixel weight is ``1 / (1 + (r / residual)^2)``
     with r the |aligned - frame t| difference blurred by ``blur`` px (so pixel noise averages
-    out and misalignment does not); ``blur``: also the pre-blur (px) of the flow's inputs.
+    out and misalignment does not); ``blur``: also the pre-blur (px) of the flow's inputs;
+    ``smooth``: the flow field's own Gaussian blur (px), so that it follows the body's motion
+    rather than aligning each neighbour's outline noise onto frame t's.
     """
     x = _check(textures, frames)
-    if window < 1 or sigma <= 0 or residual <= 0 or blur < 0:
-        raise InputError("temporal flow: needs window >= 1, sigma > 0, residual > 0, blur >= 0 "
-                         f"(got {window}, {sigma}, {residual}, {blur})")
+    if window < 1 or sigma <= 0 or residual <= 0 or blur < 0 or smooth < 0:
+        raise InputError("temporal flow: needs window >= 1, sigma > 0, residual > 0, blur >= 0, smooth >= 0 "
+                         f"(got {window}, {sigma}, {residual}, {blur}, {smooth})")
     if method not in FLOW_METHODS:
         raise InputError(f"temporal flow: unknown method {method!r} (known: {', '.join(FLOW_METHODS)})")
     out = np.empty_like(x)
@@ -163,7 +168,7 @@ def flow(textures, frames, light, window: int = 5, sigma: float = 1.5, residual:
         for w, d in zip(warped, dt):
             if d == 0:
                 continue
-            al = _follow(w, _dense_flow(x[t], w, method, blur))
+            al = _follow(w, _dense_flow(x[t], w, method, blur, smooth))
             ok = np.isfinite(al)
             diff = np.where(ok, np.abs(np.nan_to_num(al) - x[t]), 0).astype(np.float32)
             r = cv2.GaussianBlur(diff, (0, 0), blur) if blur > 0 else diff
