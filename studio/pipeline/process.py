@@ -38,7 +38,7 @@ from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_rende
 from studio.pipeline.report_stage import SideBySide, write_outputs
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
 from studio.pipeline.scores import References, score_sequence, scores_csv
-from studio.pipeline.sweep import run_sweep
+from studio.pipeline.sweep import render_points, run_sweep
 from studio.pipeline.temporal_stage import parse_specs, run_temporal_stage
 from studio.render.presets import quality
 
@@ -130,6 +130,9 @@ def run_process(opts: ProcessOptions) -> dict:
             render_cfg.variants = [v for v in render_cfg.variants if v != "temporal"]
         run_render_stage(scene, render_cfg, shadows, out / "render", on_frame=side)
         timer.lap("render")
+        if opts.sweep:
+            summary["sweep"] = summary.get("sweep", []) + render_points(scene, render_cfg, shadows)
+            timer.lap("sweep_render")
         _write_scores(out, summary, timer, len(scene.frames))
     if opts.report:
         report = write_outputs(scene, summary, preds, References(scene, hulls), side, out,

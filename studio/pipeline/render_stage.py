@@ -84,7 +84,7 @@ def check_render(scene: Scene, cfg: RenderConfig) -> None:
     blender_intrinsics(cfg.quality.render_camera(scene.seq.rig[scene.mono]))
 
 
-def _layout(scene: Scene, cfg: RenderConfig, first: FrameShadows, camera):
+def scene_layout(scene: Scene, cfg: RenderConfig, first: FrameShadows, camera):
     """The default layout around the first frame's subject (its gobo frame, else its hull), or scene.json's."""
     frame = next(iter(first.gobos.values()))[0] if first.gobos else None
     if frame is not None:
@@ -103,7 +103,7 @@ def build_shadow_scene(scene: Scene, cfg: RenderConfig, first: FrameShadows, mod
     scene's lights: a Blender scene (:class:`studio.render.scene.ShadowScene`), or for ``fast`` a
     :class:`studio.render.fast.FastRenderer` (same ``set_frame`` / ``render``)."""
     camera = cfg.quality.render_camera(scene.seq.rig[scene.mono])
-    layout = _layout(scene, cfg, first, camera)
+    layout = scene_layout(scene, cfg, first, camera)
     if mode == "fast":
         return FastRenderer(camera, layout, scene.lights, cfg.quality, texture_size=cfg.texture_size)
     return ShadowScene(camera, layout, scene.lights, samples=cfg.quality.samples, denoise=cfg.quality.denoise,

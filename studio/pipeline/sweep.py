@@ -1,5 +1,5 @@
-"""``studio process --sweep``: the hull at other voxel resolutions and camera counts, for the speed
-against accuracy chart.
+"""``studio process --sweep``: the hull at other voxel resolutions and camera counts, and the render
+modes against a high-sample Cycles render, for the speed against accuracy chart.
 
 On up to ``SWEEP_FRAMES`` evenly spaced frames, each setting's hull is built in memory
 (:func:`studio.pipeline.hull_stage.hull_frame`) and scored: its canonical shadow on its own
@@ -20,7 +20,9 @@ from recon.shadow import canonical_shadow
 from reports.metrics import iou
 from studio.console import info, progress
 from studio.pipeline.hull_stage import HullConfig, HullFrame, hull_frame, plan_hull
+from studio.pipeline.render_stage import FrameShadows, RenderConfig, scene_layout
 from studio.pipeline.scene import Scene
+from studio.render.fast_check import compare_fast_to_cycles
 
 SWEEP_FRAMES = 6
 RESOLUTIONS = (64, 96, 128, 160)
@@ -75,3 +77,35 @@ def run_sweep(scene: Scene, cfg: HullConfig, hulls: dict[int, HullFrame]) -> lis
                            "frames": len(times)})
             info(f"sweep {label}: {points[-1]['seconds_per_frame']:.3f} s/frame, IoU {points[-1]['score']:.3f}")
     return points
+
+
+def render_points(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShadows],
+                  reference_samples: int = 256) -> list[dict]:
+    """The render modes as points: seconds per frame against the PSNR (dB, linear, over the receivers
+    outside the subject) to a ``reference_samples`` Cycles render, on the middle frame's CNN shadow.
+
+    The layout is the render stage's (around the first frame); :func:`studio.render.fast_check.
+    compare_fast_to_cycles` does the timing and the scoring.
+    """
+    import cv2
+
+    frames = [f for f in sorted(shadows) if "canonical" in shadows[f].gobos]
+    if not frames or not scene.lights:
+        return []
+    f = frames[len(frames) // 2]
+    camera = cfg.quality.render_camera(scene.seq.rig[scene.mono])
+    layout = scene_layout(scene, cfg, shadows[min(shadows)], camera)
+    mask = cv2.resize(scene.seq.mask(scene.mono, f).astype(np.uint8), camera.image_size,
+                      interpolation=cv2.INTER_NEAREST)
+    info(f"sweep: Cycles at {reference_samples} samples as the reference for the render modes (frame {f})")
+    res = compare_fast_to_cycles(camera, layout, scene.lights, {f: {"hull": shadows[f].hull,
+                                                                    "canonical": shadows[f].gobos["canonical"]}},
+                                 {f: mask}, variants=("canonical",), preview=cfg.quality,
+                                 reference_samples=reference_samples, supersample=(2,), indirect=("scale",),
+                                 repeats=1)["mean"]["canonical"]
+    name = f"PSNR (dB) against Cycles at {reference_samples} samples"
+    q = cfg.quality
+    return [{"label": f"Cycles {q.name} ({q.samples} spp)", "group": "render", "score_name": name,
+             "seconds_per_frame": res["cycles_preview"]["seconds"], "score": res["cycles_preview"]["psnr_linear"]},
+            {"label": "fast (ray-cast shadows)", "group": "render", "score_name": name,
+             "seconds_per_frame": res["fast_ss2_scale"]["seconds"], "score": res["fast_ss2_scale"]["psnr_linear"]}]

@@ -29,7 +29,8 @@ def test_process_cli_writes_metrics_videos_and_report(tiny, tmp_path):
     seq, ckpt = tiny
     out = tmp_path / "out"
     assert main(["process", str(seq), "--out", str(out), "--checkpoint", str(ckpt), "--resolution", "32",
-                 "--temporal", "ema", "median:window=3", "--preset", "tiny", "--samples", "1"]) == 0
+                 "--temporal", "ema", "median:window=3", "--preset", "tiny", "--samples", "1",
+                 "--render-mode", "fast", "--sweep"]) == 0
     scores = json.loads((out / "scores.json").read_text())
     methods = {"cnn", "baseline_a", "baseline_b", "cnn_track", "cnn_ema", "cnn_median_window3"}
     assert set(scores["methods"]) == methods and scores["best_temporal"] in methods - {"cnn", "baseline_a",
@@ -57,6 +58,10 @@ def test_process_cli_writes_metrics_videos_and_report(tiny, tmp_path):
     for chart in ("iou_over_frames", "flicker_over_frames", "dice_by_theta", "speed_accuracy"):
         assert (out / "charts" / f"{chart}.png").stat().st_size > 1000
     assert (out / "temporal" / "cnn_ema" / "key" / "000002.png").is_file()
+    sweep = {p["label"]: p for p in scores["sweep"]}
+    assert {"hull R=32 (this run)", "hull R=64", "fast (ray-cast shadows)"} <= set(sweep)
+    assert all(p["seconds_per_frame"] > 0 for p in sweep.values())
+    assert sweep["fast (ray-cast shadows)"]["score"] > 10  # dB against Cycles at 256 samples
 
 
 def test_unknown_temporal_method_is_one_line(tiny, tmp_path, capsys):
