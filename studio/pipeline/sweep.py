@@ -27,6 +27,7 @@ from studio.render.fast_check import compare_fast_to_cycles
 SWEEP_FRAMES = 6
 RESOLUTIONS = (64, 96, 128, 160)
 CAMERA_COUNTS = (4, 6)
+REFERENCE_SAMPLES = 256  # the Cycles render the render modes are scored against
 
 
 def camera_subset(names: list[str], k: int) -> list[str]:
@@ -80,7 +81,7 @@ def run_sweep(scene: Scene, cfg: HullConfig, hulls: dict[int, HullFrame]) -> lis
 
 
 def render_points(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShadows],
-                  reference_samples: int = 256) -> list[dict]:
+                  reference_samples: int | None = None) -> list[dict]:
     """The render modes as points: seconds per frame against the PSNR (dB, linear, over the receivers
     outside the subject) to a ``reference_samples`` Cycles render, on the middle frame's CNN shadow.
 
@@ -89,6 +90,7 @@ def render_points(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShado
     """
     import cv2
 
+    reference_samples = reference_samples or REFERENCE_SAMPLES
     frames = [f for f in sorted(shadows) if "canonical" in shadows[f].gobos]
     if not frames or not scene.lights:
         return []

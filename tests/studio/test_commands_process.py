@@ -23,9 +23,12 @@ def tiny(tmp_path_factory):
     return root / "seq", ckpt
 
 
-def test_process_cli_writes_metrics_videos_and_report(tiny, tmp_path):
+def test_process_cli_writes_metrics_videos_and_report(tiny, tmp_path, monkeypatch):
     from reports.video import video_frame_count
+    from studio.pipeline import sweep as sweep_module
 
+    monkeypatch.setattr(sweep_module, "RESOLUTIONS", (24,))  # keep the sweep tiny
+    monkeypatch.setattr(sweep_module, "REFERENCE_SAMPLES", 16)
     seq, ckpt = tiny
     out = tmp_path / "out"
     assert main(["process", str(seq), "--out", str(out), "--checkpoint", str(ckpt), "--resolution", "32",
@@ -59,9 +62,9 @@ def test_process_cli_writes_metrics_videos_and_report(tiny, tmp_path):
         assert (out / "charts" / f"{chart}.png").stat().st_size > 1000
     assert (out / "temporal" / "cnn_ema" / "key" / "000002.png").is_file()
     sweep = {p["label"]: p for p in scores["sweep"]}
-    assert {"hull R=32 (this run)", "hull R=64", "fast (ray-cast shadows)"} <= set(sweep)
+    assert {"hull R=32 (this run)", "hull R=24", "fast (ray-cast shadows)"} <= set(sweep)
     assert all(p["seconds_per_frame"] > 0 for p in sweep.values())
-    assert sweep["fast (ray-cast shadows)"]["score"] > 10  # dB against Cycles at 256 samples
+    assert sweep["fast (ray-cast shadows)"]["score"] > 10  # dB against Cycles at more samples
 
 
 def test_unknown_temporal_method_is_one_line(tiny, tmp_path, capsys):
