@@ -35,6 +35,8 @@ class RenderSequenceConfig:
     width: Optional[int] = arg("override the preset's width in pixels", default=None)
     samples: Optional[int] = arg("override the preset's samples per pixel", default=None)
     denoise: Optional[bool] = arg("override the preset's denoising", default=None)
+    render_mode: Literal["cycles", "fast"] = arg("cycles (a path trace per frame) or fast (the static scene "
+                                                 "path-traced once, shadows ray-cast per frame)", default="cycles")
     multi_light: Literal["superpose", "link"] = arg("several lights: add one render per light, or "
                                                     "shadow-link each gobo to its light", default="superpose")
     frames: Optional[list[int]] = arg("frame indices (default: all)", default=None)
@@ -59,7 +61,7 @@ def run_sequence(cfg: RenderSequenceConfig) -> None:
     check_writable(cfg.out / "render.json", cfg.force)
     render = RenderConfig(quality(cfg.preset, cfg.width, cfg.samples, cfg.denoise), variants=cfg.variants,
                           scene_json=cfg.scene, multi_light=cfg.multi_light, masks=cfg.masks,
-                          texture_size=cfg.texture_size)
+                          texture_size=cfg.texture_size, mode=cfg.render_mode)
     scene = build_scene(SceneRequest(seq_dir=cfg.seq_dir, cameras=cfg.cameras, camera=cfg.camera, lights=lights,
                                      frames=cfg.frames, units=cfg.units))
     shadows = _shadows(cfg, scene, render)

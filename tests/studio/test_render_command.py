@@ -68,3 +68,22 @@ def test_render_sequence_needs_a_light(tmp_path, capsys):
     _sequence(seq, frames=1)
     assert main(["render", "sequence", str(seq), "-o", str(tmp_path / "o")]) == 1
     assert "give --lights" in capsys.readouterr().err
+
+
+def test_render_sequence_fast_mode(tmp_path):
+    import cv2
+
+    from studio.cli import main
+
+    seq = tmp_path / "seq"
+    _sequence(seq, frames=1)
+    out = tmp_path / "out"
+    assert main(["render", "sequence", str(seq), "-o", str(out), "--lights", "-1.5", "-1.2", "3.5",
+                 "--canonical", "truth", "--variants", "none", "canonical", "--preset", "tiny",
+                 "--render-mode", "fast"]) == 0
+    summary = json.loads((out / "render.json").read_text())
+    assert summary["mode"] == "fast" and summary["frames"][0]["seconds"]["canonical"] < 5
+    plain = cv2.imread(str(out / "none" / "plate" / "000000.png")).astype(int)
+    shadowed = cv2.imread(str(out / "canonical" / "plate" / "000000.png")).astype(int)
+    shadow = cv2.imread(str(out / "masks" / "canonical" / "key" / "000000.png"), cv2.IMREAD_GRAYSCALE) > 0
+    assert shadow.sum() > 0 and (plain - shadowed).sum(axis=2)[shadow].mean() > 10  # darker where the shadow is
