@@ -11,6 +11,9 @@ import numpy as np
 
 from calib.camera import Camera
 from calib.errors import InputError
+from recon.bounds import frustum_bounds
+from recon.carve import carve
+from recon.grid import Grid
 
 COARSE = 40
 
@@ -37,10 +40,6 @@ def projected_cover(points, voxel_size: float, camera: Camera) -> np.ndarray:
 
 def mask_coverage(cameras: list[Camera], masks, outside: str = "keep", resolution: int = COARSE) -> dict[str, float]:
     """Camera name -> fraction of its mask covered by the hull carved from the other cameras."""
-    from recon.bounds import frustum_bounds
-    from recon.carve import carve
-    from recon.grid import Grid
-
     cover = {}
     for k, (cam, m) in enumerate(zip(cameras, masks)):
         others = [c for i, c in enumerate(cameras) if i != k]

@@ -16,6 +16,7 @@ from skimage import measure
 from calib.errors import InputError
 from calib.fileio import atomic_path
 from recon.grid import Grid
+from recon.surface import surface_field
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,8 +96,6 @@ def marching_cubes(occupancy, grid: Grid, distance=None) -> Mesh:
     if distance is None:
         vol, level = np.pad(np.asarray(occupancy, np.float32), 1), 0.5
     else:
-        from recon.surface import surface_field
-
         vol = np.pad(surface_field(occupancy, grid, distance), 1, constant_values=-grid.voxel_size)
         level = 0.0
     v, f, _, _ = measure.marching_cubes(vol, level=level, spacing=(grid.voxel_size,) * 3,

@@ -32,6 +32,7 @@ import numpy as np
 from calib.camera import Camera
 from calib.errors import InputError
 from calib.plane import Plane
+from recon.raster import rasterize_triangles
 
 CONTACT_TOL = 0.05  # metres above the lowest point that count as the contact band
 FOOTPRINT_CELL = 0.002  # metres: the floor raster of a mesh's footprint
@@ -57,8 +58,6 @@ def mesh_root(vertices, faces, floor: Plane, band: float = CONTACT_TOL,
     on a floor raster of ``cell`` metres.
     """
     from trimesh.intersections import slice_faces_plane
-
-    from recon.raster import rasterize_triangles
 
     v = np.asarray(vertices, float).reshape(-1, 3)
     f = np.asarray(faces, np.int64).reshape(-1, 3)

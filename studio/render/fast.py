@@ -42,6 +42,7 @@ from studio.render.layout import Layout, receivers
 from studio.render.lights import LightSpec
 from studio.render.presets import Quality
 from studio.render.shadow_masks import EPS, bilinear, cast_receivers
+from studio.render.scene import ShadowScene
 
 FAST_VARIANTS = ("none", "hull", "canonical", "temporal")
 INDIRECT = ("none", "scale")  # what the shadow does to the bounce light: nothing, or scale it (compose)
@@ -193,8 +194,6 @@ class FastRenderer:
     @staticmethod
     def render_static(camera, layout, lights, samples, denoise, seed=0, threads=0, texture_size=128):
         """(full (H, W, 4), [direct (H, W, 4) per light]): Cycles renders of the scene without a subject."""
-        from studio.render.scene import ShadowScene
-
         ss = ShadowScene(pinhole(camera), layout, lights, samples=samples, denoise=denoise, seed=seed,
                          texture_size=texture_size, threads=threads)
         full, _ = ss.render("none")

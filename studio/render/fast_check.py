@@ -20,13 +20,16 @@ from calib.camera import Camera
 from calib.errors import InputError
 from calib.similarity import Similarity
 from calib.virtual import CanonicalFrame
+from recon.mesh import read_ply
 from studio.render.blender_camera import distort_render
 from studio.render.cycles import to_srgb8
 from studio.render.fast import FastRenderer, pinhole
 from studio.render.layout import Layout, default_layout, receivers
 from studio.render.lights import LightSpec
 from studio.render.presets import Quality, quality
+from studio.render.scene import ShadowScene
 from studio.render.shadow_masks import cast_receivers
+from studio.sequence.loader import open_sequence
 
 
 def psnr(a, b, where) -> float:
@@ -46,9 +49,6 @@ def load_process_outputs(seq_dir, process_dir, frames=None, width: int = 320):
     """(render camera, layout, lights, {frame: {"hull": (V, F), "canonical": (frame, {light: tex})}},
     {frame: (H, W) uint8 mask at render size}) from a sequence and its ``studio process`` outputs."""
     import cv2
-
-    from recon.mesh import read_ply
-    from studio.sequence.loader import open_sequence
 
     process_dir = Path(process_dir)
     scene = json.loads((process_dir / "scene.json").read_text())
@@ -97,8 +97,6 @@ def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpe
     ``dilate_px``). Returns a dict (per frame and variant, and means; see docs/render/fast.md).
     """
     import cv2
-
-    from studio.render.scene import ShadowScene
 
     from dataclasses import replace
 
