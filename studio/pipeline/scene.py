@@ -10,6 +10,7 @@ default key light) and checks what the renderer cannot do. Every stage receives 
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -217,7 +218,10 @@ def _floor(seq, names, frames, outside) -> tuple[Plane, str, bool]:
         raise InputError(f"{seq.root}: no frame gives a visual hull, so the floor cannot be estimated "
                          "(give a 'floor' in calib.json)")
     est = estimate_floor(lows, cams, level.directions(seq.rig.up))
-    est = replace(est, plane=level.inverse().plane(est.plane))
+    plane = level.inverse().plane(est.plane)  # back in the calibration's frame (metres)
+    n = plane.normal
+    how = re.sub(r"normal \([^)]*\)", f"normal ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f})", est.how, count=1)
+    est = replace(est, plane=plane, how=how)
     info(est.how)
     return est.plane, est.how, True
 

@@ -196,3 +196,25 @@ def test_render_sequence_reads_process_outputs_in_the_users_frame(sequence, chec
         b = cv2.imread(str(again / variant / "plate" / "000000.png")).astype(int)
         shadow = np.abs(a - plain).mean()  # how much the shadow changes the image
         assert shadow > 1.0 and np.abs(a - b).mean() < 0.1 * shadow, variant
+
+
+def test_real_capture_in_its_own_frame_without_a_floor(shared_assets, tmp_path):
+    """The Middlebury dino ring: its calibration is Y up with no floor. The scene finds the floor
+    from the cameras and the hull, and the hull stands on it at the dino's height."""
+    from calib.importers.middlebury import load_middlebury_par
+    from calib.io import save_calib
+    from calib.fileio import write_image_atomic
+    from studio.pipeline.hull_stage import run_hull_stage
+    from tests.recon.test_dino import dino_silhouette
+
+    d = shared_assets / "multiview" / "dinoSparseRing"
+    good = [s.strip().removesuffix(".png") for s in (d / "dinoSR_good_silhouette_images.txt").read_text().split()]
+    seq = tmp_path / "dino"
+    save_calib(load_middlebury_par(d / "dinoSR_par.txt").subset(good), seq / "calib.json")
+    for n in good:
+        write_image_atomic(seq / n / "masks" / "000000.png", dino_silhouette(d / f"{n}.png").astype("uint8") * 255)
+    scene = build_scene(SceneRequest(seq_dir=seq, outside="carve"))
+    floor = json.loads(json.dumps(scene.to_dict()))["floor_user"]
+    assert scene.floor_estimated and abs(floor["normal"][1]) > 0.99  # Y up, found from the ring
+    hull = run_hull_stage(scene, HullConfig(resolution=64, outside="carve")).frames[0]
+    assert 0.07 < hull.h < 0.11 and abs(hull.mesh.vertices[:, 2].min()) < 0.005
