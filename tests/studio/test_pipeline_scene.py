@@ -214,7 +214,7 @@ def test_real_capture_in_its_own_frame_without_a_floor(shared_assets, tmp_path):
     for n in good:
         write_image_atomic(seq / n / "masks" / "000000.png", dino_silhouette(d / f"{n}.png").astype("uint8") * 255)
     scene = build_scene(SceneRequest(seq_dir=seq, outside="carve"))
-    floor = json.loads(json.dumps(scene.to_dict()))["floor_user"]
+    floor = scene.to_dict()["floor_user"]
     assert scene.floor_estimated and abs(floor["normal"][1]) > 0.99  # Y up, found from the ring
     hull = run_hull_stage(scene, HullConfig(resolution=64, outside="carve")).frames[0]
     assert 0.07 < hull.h < 0.11 and abs(hull.mesh.vertices[:, 2].min()) < 0.005
