@@ -216,6 +216,33 @@ def carve(cameras: list[Camera], masks, grid: Grid, outside: str = "keep", sampl
     return Hull(occ, grid, [c.name for c in cameras], tests)
 
 
+def drop_unseen(hull: Hull, cameras: list[Camera], probe: int = 4000) -> int:
+    """Clear, in place, the occupied voxels whose centres no camera sees (outside every image, or
+    behind every camera); returns how many. With ``outside="keep"`` a camera cannot carve what lies
+    outside its image, so a region that *no* camera sees survives with no evidence at all (a
+    phantom slab above the images' top edges, say). A sample of ``probe`` voxels is tested first:
+    when every one is seen, as in a studio whose cameras all frame the subject, that is the end.
+    """
+    idx = np.argwhere(hull.occupancy)
+    if len(idx) == 0:
+        return 0
+    sample = idx[np.linspace(0, len(idx) - 1, min(probe, len(idx))).astype(int)]
+    if _seen(hull.grid.centers(sample), cameras).all():
+        return 0
+    unseen = ~_seen(hull.grid.centers(idx), cameras)
+    hull.occupancy[tuple(idx[unseen].T)] = False
+    return int(unseen.sum())
+
+
+def _seen(points, cameras: list[Camera]) -> np.ndarray:
+    """(N, 3) world -> (N,) bool: inside the image of at least one camera, in front of it."""
+    seen = np.zeros(len(points), bool)
+    for cam in cameras:
+        uv, z = cam.project_with_depth(points)
+        seen |= cam.in_image(uv) & (z > 1e-6)
+    return seen
+
+
 def outside_report(hull: Hull, cameras: list[Camera], max_points: int = 20000) -> dict[str, float]:
     """Camera name -> fraction of the hull's voxels outside its image (a sample of them)."""
     idx = np.argwhere(hull.occupancy)

@@ -17,7 +17,7 @@ from calib.camera import Camera
 from calib.errors import InputError
 from calib.plane import Plane
 from recon.bounds import frustum_bounds
-from recon.carve import Hull, carve
+from recon.carve import Hull, carve, drop_unseen
 from recon.components import Pieces, supported_pieces
 from recon.diagnose import worst_camera
 from recon.grid import Grid
@@ -125,6 +125,10 @@ def reconstruct_frame(cameras: list[Camera], masks, floor: Plane, options: HullO
     """Carve, keep the pieces the silhouettes need, mesh and measure one frame (``floor`` known or estimated)."""
     hull, ms = carve_frame(cameras, masks, options, floor, where)
     t0 = time.perf_counter()
+    if options.outside == "keep":
+        drop_unseen(hull, cameras)
+        if hull.n_voxels == 0:
+            raise InputError(f"{where}no camera sees any part of the visual hull")
     pieces = supported_pieces(hull.occupancy, hull.grid, cameras)
     t1 = time.perf_counter()
     distance = SilhouetteDistance(cameras, masks, options.outside == "keep") if options.subvoxel else None

@@ -132,3 +132,22 @@ def test_corner_hull_contains_the_dense_corner_rule(person, outside):
     assert ref.sum() > 500
     assert np.all(ours >= ref)  # conservative: no voxel the corner rule keeps is carved
     assert ours.sum() <= 1.3 * ref.sum()  # and not much more
+
+
+def test_drop_unseen_clears_what_no_camera_sees():
+    from recon.carve import Hull, drop_unseen
+    from recon.grid import Grid
+
+    grid = Grid.from_box([-0.5, -0.5, -0.5], [0.5, 0.5, 3.5], voxel_size=0.05)
+    occ = np.zeros(grid.dims, bool)
+    centres = grid.centers(np.argwhere(np.ones(grid.dims, bool))).reshape(*grid.dims, 3)
+    occ[np.linalg.norm(centres - [0, 0, 0], axis=-1) < 0.3] = True   # seen by both cameras
+    occ[np.linalg.norm(centres - [0, 0, 3.0], axis=-1) < 0.3] = True  # above both images
+    cams = [Camera.look_at((3.0, 0, 0), (0, 0, 0), image_size=(160, 120), fov_deg=30, name="a"),
+            Camera.look_at((0, 3.0, 0), (0, 0, 0), image_size=(160, 120), fov_deg=30, name="b")]
+    hull = Hull(occ.copy(), grid, ["a", "b"])
+    dropped = drop_unseen(hull, cams)
+    high = centres[..., 2] > 2.0
+    assert dropped == int((occ & high).sum()) > 0
+    assert not (hull.occupancy & high).any() and (hull.occupancy == (occ & ~high)).all()
+    assert drop_unseen(hull, cams) == 0  # nothing left to drop: the probe passes
