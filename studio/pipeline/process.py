@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.fileio import check_writable, write_json_atomic, write_text_atomic
+from reports.metrics import defined_mean
 from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
 from studio.console import info, warn
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
@@ -37,7 +38,7 @@ from studio.pipeline.hull_stage import HullConfig, HullFrame, run_hull_stage
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
 from studio.pipeline.report_stage import SideBySide, write_outputs
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
-from studio.pipeline.scores import References, score_sequence, scores_csv
+from studio.pipeline.scores import References, reference_name, score_sequence, scores_csv
 from studio.pipeline.sweep import render_points, run_sweep
 from studio.pipeline.temporal_stage import parse_specs, run_temporal_stage
 from studio.render.presets import quality
@@ -157,13 +158,10 @@ def best_temporal(summary: dict) -> str | None:
     methods = [m for m in summary["methods"] if m.startswith("cnn_")]
     if not methods:
         return None
-    ref = "truth" if any(k.endswith("_vs_truth_iou") for k in summary["means"]) else "hull"
-    lights, means = summary["light_names"], summary["means"]
+    ref, lights, means = reference_name(summary), summary["light_names"], summary["means"]
 
     def mean_of(m, key):
-        v = [means.get(f"{l}/{m}_{key}") for l in lights]
-        v = [x for x in v if x is not None and x == x]
-        return float(np.mean(v)) if v else float("nan")
+        return defined_mean([means.get(f"{l}/{m}_{key}", np.nan) for l in lights])
 
     base = mean_of("cnn", f"vs_{ref}_iou")
     ok = [m for m in methods if mean_of(m, f"vs_{ref}_iou") >= base - 0.01] or methods

@@ -21,7 +21,7 @@ import numpy as np
 from calib.errors import InputError
 from calib.fileio import write_image_atomic, write_json_atomic
 from calib.virtual import CanonicalFrame
-from reports.metrics import iou
+from reports.metrics import defined_mean, iou
 from studio.console import info, progress
 from studio.pipeline.scene import Scene
 from studio.render import shadow_masks as sm
@@ -241,6 +241,8 @@ def nested_means(records, field: str) -> dict:
             for v, d in by_variant.items():
                 for k, x in d.items():
                     acc.setdefault(light, {}).setdefault(v, {}).setdefault(k, []).append(x)
-    return {l: {v: {k: (float(np.nanmean(x)) if np.isfinite(x).any() else None)
-                    for k, x in ((k, np.asarray(x, float)) for k, x in d.items())}
-                for v, d in by_v.items()} for l, by_v in acc.items()}
+    def mean(x):
+        m = defined_mean(x)
+        return None if m != m else m
+
+    return {l: {v: {k: mean(x) for k, x in d.items()} for v, d in by_v.items()} for l, by_v in acc.items()}

@@ -16,19 +16,15 @@ import numpy as np
 
 from reports.charts import pareto_chart, series_chart, theta_chart
 from reports.html import write_report
+from reports.metrics import binned_mean, defined_mean
 from reports.overlay import error_overlay
 from reports.video import panel_strip, write_video
 from studio.canonical.illumination import light_geometry
 from studio.pipeline.cnn_stage import Prediction
 from studio.pipeline.scene import Scene
-from studio.pipeline.scores import References
+from studio.pipeline.scores import References, reference_name
 
 VIDEO_HEIGHT = 240
-
-
-def reference_name(summary: dict) -> str:
-    """``truth`` where the sequence has one, else ``hull``: what the methods are scored against."""
-    return "truth" if any(k.endswith("_vs_truth_iou") for k in summary["means"]) else "hull"
 
 
 def _iou(row: dict, light: str, method: str, ref: str) -> str:
@@ -120,11 +116,8 @@ def _theta_chart(scene, summary, preds, path, ref):
             for name, L in zip(scene.light_names, scene.light_positions):
                 theta.append(light_geometry(L, cam.center, by_method[m].canonical.center, scene.up).theta)
                 dice.append(rows.get(f, {}).get(f"{name}/{m}_vs_{ref}_dice", np.nan))
-        theta, dice = np.asarray(theta), np.asarray(dice, float)
-        b = np.clip(np.digitize(theta, edges) - 1, 0, len(edges) - 2)
-        mean = [np.nanmean(dice[b == i]) if np.isfinite(dice[b == i]).any() else np.nan for i in range(len(edges) - 1)]
-        std = [np.nanstd(dice[b == i]) if np.isfinite(dice[b == i]).any() else np.nan for i in range(len(edges) - 1)]
-        series[m] = (mean, std)
+        binned = binned_mean(dice, theta, edges)
+        series[m] = (binned["mean"], binned["std"])
     return theta_chart(0.5 * (edges[1:] + edges[:-1]), series, path, f"Dice vs {ref}", "Dice by theta bin")
 
 
@@ -136,20 +129,20 @@ def speed_accuracy_points(summary: dict) -> list[dict]:
         v = [r[key] for r in summary["frames"] if isinstance(r.get(key), float)]
         return float(np.median(v)) if v else None
 
+    def score(key):  # the mean over lights, NaN where never defined
+        return defined_mean([means.get(f"{l}/{key}", np.nan) for l in lights])
+
     points = []
     for m in summary["methods"]:
-        ious = [means.get(f"{l}/{m}_vs_{ref}_iou") for l in lights]
-        ious = [v for v in ious if v is not None and v == v]
-        ms = median_ms(f"{m}_ms")
-        if ious and ms:
+        iou_m, ms = score(f"{m}_vs_{ref}_iou"), median_ms(f"{m}_ms")
+        if iou_m == iou_m and ms:
             points.append({"label": m, "group": "temporal" if m.startswith("cnn_") else
                            ("baseline" if m.startswith("baseline") else "cnn"),
-                           "seconds_per_frame": ms / 1e3, "score": float(np.mean(ious))})
-    hull = [means.get(f"{l}/hull_vs_truth_iou") for l in lights]
-    hull = [v for v in hull if v is not None and v == v]
-    if ref == "truth" and hull and median_ms("hull_ms") and not summary.get("sweep"):
+                           "seconds_per_frame": ms / 1e3, "score": iou_m})
+    hull = score("hull_vs_truth_iou")
+    if ref == "truth" and hull == hull and median_ms("hull_ms") and not summary.get("sweep"):
         points.append({"label": "hull", "group": "hull", "seconds_per_frame": median_ms("hull_ms") / 1e3,
-                       "score": float(np.mean(hull))})
+                       "score": hull})
     return points + list(summary.get("sweep", []))
 
 

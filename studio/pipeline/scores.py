@@ -26,7 +26,7 @@ import numpy as np
 
 from calib.virtual import CanonicalFrame
 from recon.shadow import canonical_shadow
-from reports.metrics import dice, iou, root_errors
+from reports.metrics import defined_mean, dice, iou, root_errors
 from studio.pipeline.cnn_stage import Prediction
 from studio.pipeline.hull_stage import HullFrame
 from studio.pipeline.scene import Scene
@@ -108,6 +108,11 @@ def temporal_row(scene: Scene, prev: dict[str, Prediction], cur: dict[str, Predi
     return row
 
 
+def reference_name(summary: dict) -> str:
+    """``truth`` where the sequence has one, else ``hull``: what the methods are scored against."""
+    return "truth" if any(k.endswith("_vs_truth_iou") for k in summary["means"]) else "hull"
+
+
 def prefixed_root_errors(g, h, truth_g, truth_h, prefix: str) -> dict:
     """``{prefix}_g_err_cm`` (in the floor plane) and ``{prefix}_h_err_pct`` (reports.metrics.root_errors)."""
     errs = root_errors(g, h, truth_g, truth_h, Scene.up)
@@ -155,24 +160,19 @@ def flicker_summary(scene: Scene, rows, methods) -> dict:
     out = {}
     for name in scene.light_names:
         hull = np.array([r.get(f"{name}/hull_flicker", np.nan) for r in rows], float)
-        entry = {"hull": _nanmean(hull)}
+        entry = {"hull": defined_mean(hull)}
         for m in methods:
             fl = np.array([r.get(f"{name}/{m}_flicker", np.nan) for r in rows], float)
             te = np.array([r.get(f"{name}/{m}_temporal_err", np.nan) for r in rows], float)
-            entry[m] = {"flicker": _nanmean(fl), "excess": _nanmean(np.abs(fl - hull)), "temporal_err": _nanmean(te)}
+            entry[m] = {"flicker": defined_mean(fl), "excess": defined_mean(np.abs(fl - hull)), "temporal_err": defined_mean(te)}
         out[name] = entry
     return out
-
-
-def _nanmean(values) -> float:
-    v = np.asarray(values, float)
-    return float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
 
 
 def means(rows) -> dict:
     """key -> mean over the rows that have a defined (non-NaN) float value for it."""
     keys = sorted({k for r in rows for k, v in r.items() if isinstance(v, float)})
-    return {k: _nanmean([r[k] for r in rows if k in r]) for k in keys}
+    return {k: defined_mean([r[k] for r in rows if k in r]) for k in keys}
 
 
 def scores_csv(rows) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 
 from calib.errors import InputError
 from recon.shadow import canonical_shadow
-from reports.metrics import iou
+from reports.metrics import defined_mean, iou
 from studio.console import info, progress
 from studio.pipeline.hull_stage import HullConfig, HullFrame, hull_frame, plan_hull
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, scene_layout
@@ -51,7 +51,7 @@ def _score(scene: Scene, hf: HullFrame, ref_hulls: dict[int, HullFrame]) -> floa
     ref = truth.mesh(hf.frame) if truth is not None else (ref_hulls[hf.frame].mesh.vertices,
                                                            ref_hulls[hf.frame].mesh.faces)
     vals = [iou(s, canonical_shadow(ref[0], ref[1], hf.canonical, L)) for s, L in zip(hf.shadows, scene.light_positions)]
-    return float(np.nanmean(vals)) if np.isfinite(vals).any() else float("nan")
+    return defined_mean(vals)
 
 
 def run_sweep(scene: Scene, cfg: HullConfig, hulls: dict[int, HullFrame]) -> list[dict]:
@@ -74,7 +74,7 @@ def run_sweep(scene: Scene, cfg: HullConfig, hulls: dict[int, HullFrame]) -> lis
             scores.append(_score(sc, hf, hulls))
         if times:
             points.append({"label": label, "group": "hull", "seconds_per_frame": float(np.median(times)),
-                           "score": float(np.nanmean(scores)) if np.isfinite(scores).any() else float("nan"),
+                           "score": defined_mean(scores),
                            "frames": len(times)})
             info(f"sweep {label}: {points[-1]['seconds_per_frame']:.3f} s/frame, IoU {points[-1]['score']:.3f}")
     return points
