@@ -19,7 +19,6 @@ from typing import Iterable
 import numpy as np
 
 from calib.fileio import atomic_path
-from reports.overlay import OVERLAY_COLOURS, OVERLAY_LEGEND, error_overlay  # noqa: F401  (re-exported)
 
 CODEC = "libx264"
 PIX_FMT = "yuv420p"

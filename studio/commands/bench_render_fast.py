@@ -1,4 +1,4 @@
-"""``studio bench render-fast``: an adapter over :func:`studio.render.fast_check.run_fast_check`."""
+"""``studio bench render-fast``: an adapter over :func:`studio.bench.render_fast.run_bench_render_fast`."""
 
 from __future__ import annotations
 
@@ -10,19 +10,19 @@ from studio.cliargs import Command, arg
 
 @dataclass
 class BenchRenderFastConfig:
-    sequence: Path = arg("the sequence folder", default=Path("/tmp/base_demo/sequence"))
-    process: Path = arg("its `studio process` output folder (recon/meshes, cnn/, scene.json)",
-                        default=Path("/tmp/hc_all"))
-    out: Path = arg("output JSON", default=Path("docs/render/fast.json"))
+    sequence: Path = arg("the sequence folder", positional=True)
+    process: Path = arg("its `studio process` output folder (scene.json, recon/meshes, cnn/)", positional=True)
+    out: Path = arg("output JSON", default=Path("bench_render_fast.json"))
     frames: list[int] = arg("frames to measure", default_factory=lambda: [0, 3])
     reference_samples: int = arg("samples of the Cycles reference (denoised)", default=256)
+    force: bool = arg("overwrite an existing output", default=False)
 
 
 def run(cfg: BenchRenderFastConfig) -> dict:
-    from studio.render.fast_check import run_fast_check
+    from studio.bench.render_fast import run_bench_render_fast
 
-    return run_fast_check(cfg.sequence, cfg.process, cfg.out, frames=tuple(cfg.frames),
-                          reference_samples=cfg.reference_samples)
+    return run_bench_render_fast(cfg.sequence, cfg.process, cfg.out, frames=tuple(cfg.frames),
+                                 reference_samples=cfg.reference_samples, force=cfg.force)
 
 
 COMMANDS = [Command(("bench", "render-fast"), BenchRenderFastConfig, run,

@@ -204,7 +204,6 @@ class FastRenderer:
 
         recvs = receivers(self.layout)
         w, h = self.camera.image_size
-        n_pix = w * h
         self.hits = cast_receivers(self.camera, recvs)
         occ_scene = o3d.t.geometry.RaycastingScene()
         for r in recvs:

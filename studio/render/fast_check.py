@@ -3,33 +3,26 @@
 :func:`compare_fast_to_cycles` times :class:`studio.render.fast.FastRenderer` and a Cycles
 preview per frame and variant, and scores both against a many-sample Cycles render of
 the same frame: PSNR over the receiver pixels outside the subject's mask, on the plates
-as the render stage writes them (distorted into the real camera). :func:`load_process_outputs`
-reads a ``studio process`` output folder (hull meshes, CNN textures and frames.json, scene.json)
-without the pipeline, for the bench.
+as the render stage writes them (distorted into the real camera). The bench that runs it on a
+``studio process`` output is :mod:`studio.bench.render_fast`.
 """
 
 from __future__ import annotations
 
-import json
 import time
-from pathlib import Path
+from dataclasses import replace
 
 import numpy as np
 
 from calib.camera import Camera
-from calib.errors import InputError
-from calib.similarity import Similarity
-from calib.virtual import CanonicalFrame
-from recon.mesh import read_ply
 from studio.render.blender_camera import distort_render
 from studio.render.cycles import to_srgb8
 from studio.render.fast import FastRenderer, pinhole
-from studio.render.layout import Layout, default_layout, receivers
+from studio.render.layout import Layout, receivers
 from studio.render.lights import LightSpec
 from studio.render.presets import Quality, quality
 from studio.render.scene import ShadowScene
 from studio.render.shadow_masks import cast_receivers
-from studio.sequence.loader import open_sequence
 
 
 def psnr(a, b, where) -> float:
@@ -45,45 +38,6 @@ def _scores(img, ref, where) -> dict:
             "psnr_srgb": psnr(to_srgb8(img) / 255.0, to_srgb8(ref) / 255.0, where)}
 
 
-def load_process_outputs(seq_dir, process_dir, frames=None, width: int = 320):
-    """(render camera, layout, lights, {frame: {"hull": (V, F), "canonical": (frame, {light: tex})}},
-    {frame: (H, W) uint8 mask at render size}) from a sequence and its ``studio process`` outputs."""
-    import cv2
-
-    process_dir = Path(process_dir)
-    scene = json.loads((process_dir / "scene.json").read_text())
-    w = scene["world_from_user"]
-    s, R, t = float(w["scale"]), np.asarray(w["rotation"], float), np.asarray(w["translation"], float)
-    lights = [LightSpec(position=l["position"], name=l["name"], kind=l.get("kind", "point"),
-                        radius=float(l.get("radius", 0.0)), power=l.get("power"),
-                        color=tuple(l.get("color", (1.0, 1.0, 1.0)))) for l in scene["lights"]]
-    seq = open_sequence(seq_dir)
-    seq = seq.aligned(Similarity(scale=s, rotation=R, translation=t))
-    mono = scene["mono"]
-    camera = quality("preview", width=width).render_camera(seq.camera(mono))
-    cnn = json.loads((process_dir / "cnn" / "frames.json").read_text())
-    by_frame = {int(e["frame"]): e for e in cnn["frames"]}
-    frames = sorted(by_frame) if frames is None else list(frames)
-    casters, masks = {}, {}
-    for f in frames:
-        mesh = read_ply(process_dir / "recon" / "meshes" / f"{f:06d}.ply")
-        hull = (s * mesh.vertices @ R.T + t, mesh.faces)
-        frame = CanonicalFrame.from_dict(by_frame[f]["canonical_internal"])
-        tex = {}
-        for l in lights:
-            p = process_dir / "cnn" / l.name / f"{f:06d}.png"
-            img = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
-            if img is None:
-                raise InputError(f"{p}: missing canonical shadow")
-            tex[l.name] = img
-        casters[f] = {"hull": hull, "canonical": (frame, tex)}
-        m = seq.mask(mono, f).astype(np.uint8) * 255
-        masks[f] = cv2.resize(m, camera.image_size, interpolation=cv2.INTER_AREA)
-    first = casters[frames[0]]["canonical"][0]
-    layout = default_layout(first.g, first.h, lights[0].L, camera.center)
-    return camera, layout, lights, casters, masks
-
-
 def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpec], casters: dict,
                            masks: dict, *, variants=("hull", "canonical"), preview: Quality | None = None,
                            reference_samples: int = 256, static_samples: int | None = None,
@@ -97,8 +51,6 @@ def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpe
     ``dilate_px``). Returns a dict (per frame and variant, and means; see docs/render/fast.md).
     """
     import cv2
-
-    from dataclasses import replace
 
     preview = preview or quality("preview")
     # fixed light powers (those of the first frame), so that every render sees the same lights
@@ -174,13 +126,3 @@ def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpe
         for n in fast:
             m[n]["speedup"] = m["cycles_preview"]["seconds"] / m[n]["seconds"]
     return out
-
-
-def run_fast_check(seq_dir, process_dir, out_json=None, frames=(0, 3), **kw) -> dict:
-    """:func:`load_process_outputs` + :func:`compare_fast_to_cycles`; writes ``out_json`` if given."""
-    camera, layout, lights, casters, masks = load_process_outputs(seq_dir, process_dir, frames)
-    res = compare_fast_to_cycles(camera, layout, lights, casters, masks, **kw)
-    res["sequence"], res["process"] = str(seq_dir), str(process_dir)
-    if out_json is not None:
-        Path(out_json).write_text(json.dumps(res, indent=1))
-    return res
