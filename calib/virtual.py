@@ -82,6 +82,12 @@ class CanonicalFrame:
         d = self.center - np.asarray(eye, float)
         return d / np.linalg.norm(d)
 
+    def mapped(self, similarity) -> "CanonicalFrame":
+        """The same frame in another world: ``similarity`` (a :class:`calib.similarity.Similarity`)
+        maps g, scales h and turns up; N and pad are kept (the texture does not change)."""
+        s = similarity
+        return CanonicalFrame(s.points(self.g), s.length(self.h), n=self.n, pad=self.pad, up=s.directions(self.up))
+
     def to_dict(self, eye=None) -> dict:
         """The frame's saved form (the one every writer uses; read back by :meth:`from_dict`).
 

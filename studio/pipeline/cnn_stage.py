@@ -91,7 +91,7 @@ def write_frames_json(scene: Scene, out: Path, preds: dict[int, Prediction], pre
 
     def entry(f: int, r: Prediction) -> dict:
         c = r.canonical
-        user = CanonicalFrame(back.points(c.g), back.length(c.h), n=c.n, pad=c.pad, up=back.directions(c.up))
+        user = c.mapped(back)
         return {"frame": f, "ms": round(r.ms, 2), "canonical": user.to_dict(), "canonical_internal": c.to_dict(),
                 "planes": {n: user.to_dict(L) for n, L in zip(scene.light_names, user_lights)}}
 

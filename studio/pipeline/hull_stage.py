@@ -191,7 +191,7 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None) -> Hu
             hf = job.result()
             frames[hf.frame] = hf
     result = HullResult(dict(sorted(frames.items())), sorted(skipped, key=lambda s: s["frame"]), plan)
-    _warn_outside(result, cfg.outside)
+    _warn_outside(result, scene.hull_cameras, cfg.outside)
     if out is not None:
         write_json_atomic(out / "subject.json", subject_summary(scene, result), force=True)
     if not frames:
@@ -221,12 +221,13 @@ def _write_frame(scene: Scene, out: Path, hf: HullFrame) -> None:
         write_image_atomic(out / "shadows" / name / f"{hf.frame:06d}.png", shadow.astype(np.uint8) * 255, force=True)
 
 
-def _warn_outside(result: HullResult, policy: str) -> None:
-    worst: dict[str, float] = {}
-    for hf in result.frames.values():
-        for name, frac in hf.outside.items():
-            worst[name] = max(worst.get(name, 0.0), frac)
-    bad = {n: f for n, f in worst.items() if f > 0}
+def worst_outside(result: HullResult, names: list[str]) -> dict[str, float]:
+    """camera name -> the largest fraction of a frame's hull outside its image, over the frames."""
+    return {n: max((hf.outside.get(n, 0.0) for hf in result.frames.values()), default=0.0) for n in names}
+
+
+def _warn_outside(result: HullResult, names: list[str], policy: str) -> None:
+    bad = {n: f for n, f in worst_outside(result, names).items() if f > 0}
     if bad:
         what = "kept there (that camera cannot tell)" if policy == "keep" else "carved there"
         listed = ", ".join(f"{n} {100 * f:.1f}%" for n, f in sorted(bad.items(), key=lambda kv: -kv[1]))
@@ -236,8 +237,7 @@ def _warn_outside(result: HullResult, policy: str) -> None:
 def subject_summary(scene: Scene, result: HullResult) -> dict:
     """subject.json: the floor and voxel choices, per-frame g (calibration frame), h (metres), timings."""
     cfg, res = result.plan.config, result.plan.resolution
-    worst = {n: max((hf.outside.get(n, 0.0) for hf in result.frames.values()), default=0.0)
-             for n in scene.hull_cameras}
+    worst = worst_outside(result, scene.hull_cameras)
     back = scene.to_world.inverse()
     return {"floor": back.plane(scene.floor).to_dict(), "floor_estimated": scene.floor_estimated,
             "floor_how": scene.floor_how, "up": [float(x) for x in back.directions(scene.up)],

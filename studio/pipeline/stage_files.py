@@ -94,6 +94,5 @@ def _read_frames(path: Path, scene: Scene) -> dict[int, CanonicalFrame]:
         if not isinstance(e, dict) or "canonical" not in e:
             raise InputError(f"{path}: frames[{i}] has no 'canonical' frame (written by an older studio? rerun it)")
         c = CanonicalFrame.from_dict(e["canonical"], f"{path}: frames[{i}]")
-        w = scene.to_world
-        out[int(e["frame"])] = CanonicalFrame(w.points(c.g), w.length(c.h), n=c.n, pad=c.pad, up=w.directions(c.up))
+        out[int(e["frame"])] = c.mapped(scene.to_world)
     return out
