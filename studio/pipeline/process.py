@@ -124,6 +124,8 @@ def run_process(opts: ProcessOptions) -> dict:
         summary["sweep"] = run_sweep(scene, hull_cfg, hulls)
         timer.lap("sweep")
     _write_scores(out, summary, timer, len(scene.frames))
+    for key, value in summary["means"].items():
+        info(f"  mean {key}: {value:.4f}")
     side = SideBySide(scene, summary) if opts.report else None
     if opts.render:
         shadows = _frame_shadows(scene, hulls, preds, summary["best_temporal"])
@@ -190,6 +192,3 @@ def _write_scores(out: Path, summary: dict, timer: _Timer, n_frames: int) -> Non
     summary["timings_s"] = timer.seconds
     write_json_atomic(out / "scores.json", summary)
     write_text_atomic(out / "scores.csv", scores_csv(summary["frames"]))
-    if "render" not in timer.seconds:
-        for key, value in summary["means"].items():
-            info(f"  mean {key}: {value:.4f}")
