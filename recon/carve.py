@@ -33,7 +33,7 @@ from calib.camera import Camera
 from calib.errors import InputError
 from calib.plane import Plane
 from recon.cellproject import IN, MIXED, OUT, CellProjector, FloorClassifier
-from recon.grid import Grid
+from recon.grid import Grid, occupied_index
 from recon.undistort import ideal_view, project_columns
 
 OUTSIDE_POLICIES = ("keep", "carve")
@@ -223,12 +223,10 @@ def drop_unseen(hull: Hull, cameras: list[Camera], probe: int = 4000) -> int:
     phantom slab above the images' top edges, say). A sample of ``probe`` voxels is tested first:
     when every one is seen, as in a studio whose cameras all frame the subject, that is the end.
     """
+    sample = occupied_index(hull.occupancy, probe)
+    if len(sample) == 0 or _seen(hull.grid.centers(sample), cameras).all():
+        return 0
     idx = np.argwhere(hull.occupancy)
-    if len(idx) == 0:
-        return 0
-    sample = idx[np.linspace(0, len(idx) - 1, min(probe, len(idx))).astype(int)]
-    if _seen(hull.grid.centers(sample), cameras).all():
-        return 0
     unseen = ~_seen(hull.grid.centers(idx), cameras)
     hull.occupancy[tuple(idx[unseen].T)] = False
     return int(unseen.sum())
@@ -245,10 +243,7 @@ def _seen(points, cameras: list[Camera]) -> np.ndarray:
 
 def outside_report(hull: Hull, cameras: list[Camera], max_points: int = 20000) -> dict[str, float]:
     """Camera name -> fraction of the hull's voxels outside its image (a sample of them)."""
-    idx = np.argwhere(hull.occupancy)
-    if len(idx) > max_points:
-        idx = idx[np.linspace(0, len(idx) - 1, max_points).astype(int)]
-    pts = hull.grid.centers(idx)
+    pts = hull.grid.centers(occupied_index(hull.occupancy, max_points))
     xyz = np.ascontiguousarray(pts.T)
     out = {}
     for cam in cameras:

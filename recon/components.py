@@ -23,7 +23,7 @@ import numpy as np
 from scipy import ndimage
 
 from calib.camera import Camera
-from recon.grid import Grid
+from recon.grid import Grid, occupied_box
 from recon.undistort import project_points
 
 MIN_VOXELS = 27
@@ -53,7 +53,7 @@ def _label(occupancy):
     """(nx, ny, nz) bool -> (labels int32 (0 = empty, 1.. = pieces by decreasing size), sizes largest first)."""
     occupancy = np.asarray(occupancy, bool)
     full = np.zeros(occupancy.shape, np.int32)
-    box = _box(occupancy)
+    box = occupied_box(occupancy)
     if box is None:
         return full, np.zeros(0, np.int64)
     labels, n = ndimage.label(occupancy[box], structure=np.ones((3, 3, 3), bool))  # on the occupied box only
@@ -66,19 +66,6 @@ def _label(occupancy):
     relabel[order + 1] = np.arange(1, n + 1)
     full[box] = relabel[labels]
     return full, sizes[order]
-
-
-def _box(occupancy):
-    """(nx, ny, nz) bool -> the slices of its occupied box (None if empty)."""
-    yz = occupancy.any(axis=0)  # two passes over the grid, not three
-    spans = [occupancy.reshape(len(occupancy), -1).any(axis=1), yz.any(axis=1), yz.any(axis=0)]
-    out = []
-    for hit in spans:
-        hit = np.flatnonzero(hit)
-        if len(hit) == 0:
-            return None
-        out.append(slice(int(hit[0]), int(hit[-1]) + 1))
-    return tuple(out)
 
 
 def surface(occupancy) -> np.ndarray:

@@ -98,10 +98,28 @@ def carve_frame(cameras: list[Camera], masks, options: HullOptions, floor: Plane
 
 
 def _bottom_voxels(occupancy, grid: Grid, floor: Plane) -> np.ndarray:
-    """(N, 3) world centres of the occupied voxels within a few voxels and the contact slab of the lowest."""
-    pts = grid.centers(np.argwhere(occupancy))
+    """(N, 3) world centres of the occupied voxels within a few voxels and the contact slab of the lowest.
+
+    When the floor is a plane of the grid (its normal along a grid axis, as in the pipeline's internal
+    world), only the lowest layers along that axis are read, not the whole grid.
+    """
+    occ = np.asarray(occupancy, bool)
+    thick = CONTACT_TOL + 3 * grid.voxel_size
+    axis = int(np.argmax(np.abs(floor.normal)))
+    offset = [0, 0, 0]
+    if abs(floor.normal[axis]) > 1 - 1e-9:
+        layers = np.flatnonzero(occ.any(axis=tuple(a for a in range(3) if a != axis)))
+        if len(layers) == 0:
+            raise InputError("subject: the hull is empty")
+        span = int(np.ceil(thick / grid.voxel_size)) + 1
+        lo, hi = (layers[0], layers[0] + span) if floor.normal[axis] > 0 else (layers[-1] + 1 - span, layers[-1] + 1)
+        lo = max(int(lo), 0)
+        take = [slice(None)] * 3
+        take[axis] = slice(lo, int(hi))
+        occ, offset[axis] = occ[tuple(take)], lo
+    pts = grid.centers(np.argwhere(occ) + np.array(offset))
     d = floor.signed_distance(pts)
-    return pts[d <= d.min() + CONTACT_TOL + 3 * grid.voxel_size]
+    return pts[d <= d.min() + thick]
 
 
 def hull_root(cameras: list[Camera], masks, floor: Plane, pieces: Pieces, grid: Grid, mesh: Mesh,

@@ -84,3 +84,27 @@ class Grid:
     def index_of(self, points) -> np.ndarray:
         """(N, 3) world points -> (N, 3) int voxel indices (may lie outside the grid)."""
         return np.floor((np.asarray(points, float).reshape(-1, 3) - self.origin) / self.voxel_size).astype(int)
+
+
+def occupied_box(occupancy) -> tuple[slice, slice, slice] | None:
+    """(nx, ny, nz) bool -> the slices of its occupied box (None if empty)."""
+    occupancy = np.asarray(occupancy, bool)
+    yz = occupancy.any(axis=0)  # two passes over the grid, not three
+    spans = [occupancy.reshape(len(occupancy), -1).any(axis=1), yz.any(axis=1), yz.any(axis=0)]
+    out = []
+    for hit in spans:
+        hit = np.flatnonzero(hit)
+        if len(hit) == 0:
+            return None
+        out.append(slice(int(hit[0]), int(hit[-1]) + 1))
+    return tuple(out)
+
+
+def occupied_index(occupancy, max_points: int = 0) -> np.ndarray:
+    """(nx, ny, nz) bool -> (N, 3) int indices of its occupied voxels, in C order; with ``max_points``
+    > 0, an even sample of at most that many (cheaper than ``np.argwhere`` then sampling)."""
+    occupancy = np.asarray(occupancy, bool)
+    flat = np.flatnonzero(occupancy)
+    if 0 < max_points < len(flat):
+        flat = flat[np.linspace(0, len(flat) - 1, max_points).astype(np.int64)]
+    return np.stack(np.unravel_index(flat, occupancy.shape), axis=1)

@@ -15,7 +15,7 @@ from skimage import measure
 
 from calib.errors import InputError
 from calib.fileio import atomic_path
-from recon.grid import Grid
+from recon.grid import Grid, occupied_box
 from recon.surface import surface_field
 
 
@@ -140,10 +140,10 @@ def taubin(mesh: Mesh, iterations: int = 10, lamb: float = 0.5, nu: float = 0.53
     return Mesh(v, mesh.faces)
 
 
-def decimate(mesh: Mesh, budget: int) -> Mesh:
+def decimate(mesh: Mesh, budget: int, slack: float = 1.0) -> Mesh:
     """Quadric edge-collapse decimation (Fast Quadric Mesh Simplification, via ``fast_simplification``)
-    to at most ``budget`` triangles; unchanged when already within it."""
-    if budget <= 0 or mesh.n_faces <= budget:
+    to at most ``budget`` triangles; unchanged when within ``slack`` times the budget."""
+    if budget <= 0 or mesh.n_faces <= slack * budget:
         return mesh
 
     v, f = fast_simplification.simplify(np.ascontiguousarray(mesh.vertices, np.float64),
@@ -160,10 +160,10 @@ def decimate(mesh: Mesh, budget: int) -> Mesh:
 
 def crop(occupancy, grid: Grid) -> tuple[np.ndarray, Grid]:
     """(nx, ny, nz) bool -> the same cropped to its occupied box, and the matching sub-grid."""
-    idx = np.argwhere(occupancy)
-    if len(idx) == 0:
+    box = occupied_box(occupancy)
+    if box is None:
         raise InputError("meshing: the hull is empty")
-    lo, hi = idx.min(0), idx.max(0) + 1
+    lo, hi = np.array([s.start for s in box]), np.array([s.stop for s in box])
     sub = Grid(grid.origin + lo * grid.voxel_size, grid.voxel_size, tuple(hi - lo))
     return occupancy[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]], sub
 

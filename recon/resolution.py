@@ -5,7 +5,10 @@ texture (side ``pad * h / N`` metres) or a render pixel's footprint at the subje
 (depth / focal length). A voxel smaller than that adds nothing anyone sees; a voxel
 smaller than the input masks' own pixel footprint adds nothing the masks know. The
 voxel is the finest output pixel, but no finer than the finest input pixel. The
-triangle budget is about two triangles per output pixel of surface.
+triangle budget is about two triangles per output pixel of surface. A mesh within
+``DECIMATION_SLACK`` times its budget is kept as it is: at the voxel the outputs need,
+marching cubes gives about 1.6 times the budget, and decimating that (about 40 ms a frame
+at 85k triangles) costs more than the extra triangles cost the shadows, files and renders.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from calib.camera import Camera
+
+DECIMATION_SLACK = 2.0  # decimate only meshes over twice their triangle budget
 
 
 def footprint(camera: Camera, point) -> float:

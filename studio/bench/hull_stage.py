@@ -8,7 +8,8 @@ Everything runs on the scene and plan the stage itself uses (:func:`studio.pipel
   g and h, decimation, canonical shadows, outside report) plus the outputs ``run_hull_stage`` writes;
 * :func:`~studio.pipeline.hull_stage.hull_frame` end to end per frame (masks read before, nothing written);
 * :func:`~studio.pipeline.hull_stage.run_hull_stage` end to end (plan, masks, frames, outputs), in seconds
-  per frame: the number the 0.3 s target of issue 11 is about.
+  per frame: the number the 0.3 s target of issue 11 is about; with the default worker processes (one per
+  core, :mod:`studio.pipeline.parallel`) and, as the baseline in the same pass, in one process.
 
 A piece's "warm" time is its fastest pass (ms per frame, mean over the frames), its "first pass" what
 one run pays (lazy imports, first calls, cold caches). The one-off costs are the scene build, the
@@ -39,12 +40,14 @@ from recon.carve import outside_report
 from recon.components import supported_pieces
 from recon.frame import carve_frame, hull_root
 from recon.mesh import Mesh, crop, decimate, marching_cubes, taubin, write_ply
+from recon.resolution import DECIMATION_SLACK
 from recon.shadow import canonical_shadow
 from recon.surface import SilhouetteDistance
 from reports.charts import pyplot, save_figure
 from studio.bench.publish import load_average, machine_info, publish
 from studio.console import info, table
 from studio.pipeline.hull_stage import HullConfig, hull_frame, plan_hull, run_hull_stage
+from studio.pipeline.parallel import cpu_workers
 from studio.pipeline.scene import SceneRequest, build_scene
 
 TARGET_S_PER_FRAME = 0.3  # issue 11: the recon stage at 128^3 with 8 cameras, meshing and shadows included
@@ -97,7 +100,7 @@ def frame_pieces(scene, plan, f: int, out: Path | None, ms: dict[str, float]) ->
     lap("g, h (hull_root)")
     n_before = mesh.n_faces
     if cfg.decimate:
-        mesh = decimate(mesh, plan.resolution.triangle_budget(mesh.area()))
+        mesh = decimate(mesh, plan.resolution.triangle_budget(mesh.area()), DECIMATION_SLACK)
     mesh = Mesh(mesh.vertices.astype(np.float32).astype(float), mesh.faces)
     lap("decimate")
     frame = CanonicalFrame(g, h, n=cfg.texture_size, pad=cfg.pad, up=scene.up)
@@ -171,7 +174,8 @@ def run_bench_hull_stage(cfg) -> dict:
     probe_ms = 1e3 * (time.perf_counter() - t)
     frames, n = list(scene.frames), len(scene.frames)
 
-    piece_passes, hull_frame_passes, stage_s, sizes = [], [], [], []
+    piece_passes, hull_frame_passes, stage_s, serial_s, sizes = [], [], [], [], []
+    workers = cpu_workers(n)
     with tempfile.TemporaryDirectory(prefix="bench_hull_") as tmp:
         for rep in range(max(1, cfg.repeat)):
             ms: dict[str, float] = {}
@@ -185,13 +189,15 @@ def run_bench_hull_stage(cfg) -> dict:
                 hull_frame(scene, plan, f, masks)
                 total += 1e3 * (time.perf_counter() - t)
             hull_frame_passes.append(total / n)
-            stage_out = Path(tmp) / f"stage{rep}"
-            t = time.perf_counter()
-            result = run_hull_stage(scene, hull_cfg, stage_out)
-            stage_s.append((time.perf_counter() - t) / max(1, len(result.frames)))
-            shutil.rmtree(stage_out, ignore_errors=True)
+            for runs, w in ((stage_s, workers), (serial_s, 1)):
+                stage_out = Path(tmp) / f"stage{rep}_{w}"
+                t = time.perf_counter()
+                result = run_hull_stage(scene, hull_cfg, stage_out, workers=w)
+                runs.append((time.perf_counter() - t) / max(1, len(result.frames)))
+                shutil.rmtree(stage_out, ignore_errors=True)
             info(f"pass {rep + 1}/{cfg.repeat}: pieces {sum(ms.values()) / n:.0f} ms/frame, hull_frame "
-                 f"{hull_frame_passes[-1]:.0f} ms/frame, run_hull_stage {1e3 * stage_s[-1]:.0f} ms/frame")
+                 f"{hull_frame_passes[-1]:.0f} ms/frame, run_hull_stage {1e3 * stage_s[-1]:.0f} ms/frame "
+                 f"({workers} workers), {1e3 * serial_s[-1]:.0f} ms/frame (one process)")
     heavy = [m for m in HEAVY if m in sys.modules]  # what the stage (and this bench) loaded, before open3d
     o3d = _open3d_baseline(scene, plan, frames[0]) if cfg.open3d else None
     load_after = load_average()
@@ -199,7 +205,10 @@ def run_bench_hull_stage(cfg) -> dict:
     pieces = _per_frame(piece_passes, n)
     warm_total = sum(p["warm_ms"] for p in pieces.values())
     first_total = sum(p["first_pass_ms"] for p in pieces.values())
-    stage = {"median_s": float(np.median(stage_s)), "min_s": float(np.min(stage_s)), "passes_s": stage_s}
+    stage = {"median_s": float(np.median(stage_s)), "min_s": float(np.min(stage_s)), "passes_s": stage_s,
+             "workers": workers}
+    serial = {"median_s": float(np.median(serial_s)), "min_s": float(np.min(serial_s)), "passes_s": serial_s,
+              "workers_speedup": float(np.median(serial_s) / np.median(stage_s))}
     carve_ms = pieces["carve"]["warm_ms"]
     hull_frame_ms = {"warm_ms": float(np.min(hull_frame_passes)), "median_ms": float(np.median(hull_frame_passes)),
                      "first_pass_ms": hull_frame_passes[0]}
@@ -225,6 +234,7 @@ def run_bench_hull_stage(cfg) -> dict:
         "pieces_total_ms": {"warm_ms": warm_total, "first_pass_ms": first_total},
         "hull_frame_ms": hull_frame_ms,
         "run_hull_stage_s_per_frame": stage,
+        "run_hull_stage_one_process_s_per_frame": serial,
         "meets_target": stage["median_s"] <= TARGET_S_PER_FRAME,
         "one_off_ms": {"scene build": scene_ms, "resolution probe (plan_hull)": probe_ms,
                        "imports (fresh interpreter)": import_total},
@@ -254,8 +264,11 @@ def _print_summary(doc: dict) -> None:
                               "frames (ms per frame)", ["piece", "warm", "first pass"], rows))
     st, b = doc["run_hull_stage_s_per_frame"], doc["baseline"]
     load = doc["load_average_1min"]
+    one = doc["run_hull_stage_one_process_s_per_frame"]
     info(f"run_hull_stage: {st['median_s']:.3f} s/frame median, {st['min_s']:.3f} min (target "
-         f"{doc['target_s_per_frame']} s); carving is {100 * (1 - b['fraction_outside_carving']):.0f}% of the pieces, "
+         f"{doc['target_s_per_frame']} s) with {st['workers']} worker process(es); {one['median_s']:.3f} s/frame "
+         f"in one process (the workers are {one['workers_speedup']:.2f}x faster); carving is "
+         f"{100 * (1 - b['fraction_outside_carving']):.0f}% of the pieces, "
          f"the stage costs {b['stage_in_carvings']:.1f} carvings per frame"
          + (f", {b['stage_vs_open3d_carve']:.2f}x one open3d carve_silhouette" if "open3d" in b else "")
          + f"; 1-min load {_load(load[0])} -> {_load(load[1])} on {doc['cpu_count']} CPUs")
@@ -294,7 +307,8 @@ def hull_chart(doc: dict, path) -> None:
     b.barh(2, hf["warm_ms"], color="0.55")
     b.barh(3, 1e3 * st["median_s"], color="0.3")
     b.plot([1e3 * st["min_s"]], [3], "|", color="gold", mew=2.5, ms=16, label="run_hull_stage, fastest pass")
-    bars += ["hull_frame, warm", "run_hull_stage, median"]
+    b.barh(4, 1e3 * doc["run_hull_stage_one_process_s_per_frame"]["median_s"], color="0.3", alpha=0.45)
+    bars += ["hull_frame, warm", f"run_hull_stage, median\n({st['workers']} workers)", "run_hull_stage, median\n(one process)"]
     target = 1e3 * doc["target_s_per_frame"]
     b.axvline(target, color="red", ls="--", lw=1.2, label=f"target {target:.0f} ms")
     b.set_yticks(range(len(bars)), bars, fontsize=8)

@@ -38,6 +38,7 @@ class ProcessConfig:
     preset: Literal["tiny", "preview", "final"] = arg("render quality preset", default="preview")
     width: int | None = arg("override the preset's render width", default=None)
     samples: int | None = arg("override the preset's samples per pixel", default=None)
+    workers: int = arg("processes for the per-frame hulls (0: one per CPU core)", default=0)
     force: bool = arg("overwrite an existing output folder", default=False)
 
 
@@ -55,7 +56,8 @@ def run_process_command(cfg: ProcessConfig) -> None:
                                                                              outside=cfg.outside),
                                checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render,
                                report=cfg.report, render_mode=cfg.render_mode, sweep=cfg.sweep, preset=cfg.preset,
-                               width=cfg.width, samples=cfg.samples, force=cfg.force))
+                               width=cfg.width, samples=cfg.samples, workers=cfg.workers,
+                               force=cfg.force))
 
 
 @dataclass

@@ -35,6 +35,7 @@ class ReconConfig:
     subvoxel: bool = arg("place the surface inside the boundary voxels by the silhouettes' distances "
                          "(off: halfway between voxel centres)", default=True)
     decimate: bool = arg("decimate meshes to the triangle budget the outputs need", default=True)
+    workers: int = arg("processes for the per-frame hulls (0: one per CPU core)", default=0)
     force: bool = arg("overwrite an existing output folder", default=False)
 
 
@@ -52,7 +53,7 @@ def run_recon(cfg: ReconConfig) -> None:
     write_json_atomic(out / "scene.json", scene.to_dict())
     hull = HullConfig(resolution=cfg.resolution, texture_size=cfg.texture_size, pad=cfg.pad, outside=cfg.outside,
                       sample=cfg.sample, smooth=cfg.smooth, subvoxel=cfg.subvoxel, decimate=cfg.decimate)
-    result = run_hull_stage(scene, hull, out)
+    result = run_hull_stage(scene, hull, out, cfg.workers)
     info(f"wrote {len(result.frames)} hull(s) to {out}")
 
 

@@ -15,7 +15,6 @@ writes the outputs (never the way the next stage gets its input)::
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
@@ -28,10 +27,11 @@ from calib.virtual import DEFAULT_PAD, CanonicalFrame
 from recon.carve import outside_report
 from recon.frame import HullOptions, carve_frame, reconstruct_frame
 from recon.mesh import Mesh, decimate, write_ply
-from recon.resolution import Resolution, choose_resolution
+from recon.resolution import DECIMATION_SLACK, Resolution, choose_resolution
 from recon.shadow import canonical_shadow
 from recon.subject import subject_root
 from studio.console import info, progress, warn
+from studio.pipeline.parallel import cpu_workers, map_frames
 from studio.pipeline.scene import COARSE, Scene
 
 
@@ -149,7 +149,8 @@ def finish_frame(scene: Scene, plan: HullPlan, f: int, r, t0: float) -> HullFram
     started at ``t0``): decimation, the canonical shadows, the frame's record."""
     cams, cfg = scene.hull_cams(), plan.config
     t1 = time.perf_counter()
-    mesh = decimate(r.mesh, plan.resolution.triangle_budget(r.mesh.area())) if cfg.decimate else r.mesh
+    budget = plan.resolution.triangle_budget(r.mesh.area())
+    mesh = decimate(r.mesh, budget, DECIMATION_SLACK) if cfg.decimate else r.mesh
     mesh = Mesh(mesh.vertices.astype(np.float32).astype(float), mesh.faces)  # exactly the PLY's vertices
     frame = CanonicalFrame(r.g, r.h, n=cfg.texture_size, pad=cfg.pad, up=scene.up)
     t2 = time.perf_counter()
@@ -166,30 +167,23 @@ def finish_frame(scene: Scene, plan: HullPlan, f: int, r, t0: float) -> HullFram
     return HullFrame(f, mesh, r.g, r.h, frame, shadows, record, outside)
 
 
-def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None) -> HullResult:
-    """Every frame's hull (skipping, and listing, frames with an empty mask or no hull); writes ``out``."""
+def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None, workers: int = 0) -> HullResult:
+    """Every frame's hull (skipping, and listing, frames with an empty mask or no hull); writes ``out``.
+
+    The frames run in ``workers`` processes (0: one per CPU core; :mod:`studio.pipeline.parallel`).
+    """
     plan = plan_hull(scene, cfg)
     frames, skipped = {}, []
-    # frame f's decimation and shadows (which release the GIL in part) overlap frame f + 1's carving
-    with ThreadPoolExecutor(max_workers=1) as finisher:
-        pending = []
-        for f in progress(scene.frames, total=len(scene.frames), description="visual hulls"):
-            masks, empty = _masks(scene, f)
-            if empty:
-                warn(f"frame {f}: the mask is empty in camera(s) {', '.join(empty)}; frame skipped")
-                skipped.append({"frame": f, "why": f"empty mask: {', '.join(empty)}"})
-                continue
-            t0 = time.perf_counter()
-            try:
-                r = reconstruct_frame(scene.hull_cams(), masks, scene.floor, plan.options, where=f"frame {f}: ")
-            except InputError as e:
-                warn(f"{e}; frame skipped")
-                skipped.append({"frame": f, "why": str(e)})
-                continue
-            pending.append(finisher.submit(_finish_and_write, scene, plan, f, r, t0, out))
-        for job in pending:
-            hf = job.result()
-            frames[hf.frame] = hf
+    n = cpu_workers(len(scene.frames), workers)
+    if n > 1:
+        info(f"visual hulls: {n} worker processes")
+    done = map_frames(_frame_or_skip, scene.frames, (scene, plan, out), n)
+    for f, got in progress(done, total=len(scene.frames), description="visual hulls"):
+        if isinstance(got, HullFrame):
+            frames[f] = got
+        else:
+            warn(f"frame {f}: {got}; frame skipped")
+            skipped.append({"frame": f, "why": got})
     result = HullResult(dict(sorted(frames.items())), sorted(skipped, key=lambda s: s["frame"]), plan)
     _warn_outside(result, scene.hull_cameras, cfg.outside)
     if out is not None:
@@ -204,8 +198,15 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None) -> Hu
     return result
 
 
-def _finish_and_write(scene: Scene, plan: HullPlan, f: int, r, t0: float, out: Path | None) -> HullFrame:
-    hf = finish_frame(scene, plan, f, r, t0)
+def _frame_or_skip(f: int, scene: Scene, plan: HullPlan, out: Path | None) -> HullFrame | str:
+    """Frame ``f``'s :class:`HullFrame`, written to ``out``; or why it is skipped (an empty mask, no hull)."""
+    masks, empty = _masks(scene, f)
+    if empty:
+        return f"the mask is empty in camera(s) {', '.join(empty)}"
+    try:
+        hf = hull_frame(scene, plan, f, masks)
+    except InputError as e:
+        return str(e).removeprefix(f"frame {f}: ")
     if out is not None:
         _write_frame(scene, out, hf)
     return hf

@@ -63,6 +63,7 @@ class ProcessOptions:
     preset: str = "preview"
     width: int | None = None
     samples: int | None = None
+    workers: int = 0
     force: bool = False
 
 
@@ -110,7 +111,7 @@ def run_process(opts: ProcessOptions) -> dict:
          f"canonical texture {n}x{n}")
     timer.lap("scene")
     hull_cfg = HullConfig(**{**vars(opts.hull), "texture_size": n})
-    hulls = run_hull_stage(scene, hull_cfg, out / "recon").frames
+    hulls = run_hull_stage(scene, hull_cfg, out / "recon", opts.workers).frames
     timer.lap("recon")
     preds = run_cnn_stage(scene, predictor, out / "cnn") if predictor else {}
     timer.lap("cnn")
