@@ -29,7 +29,7 @@ import numpy as np
 from calib.errors import CalibError
 from calib.plane import Plane
 
-ORTHO_TOL = 1e-5
+ORTHO_TOL = 1e-5  # max |R R^T - I| of a rotation in calib.json (R to 6 decimals meets it)
 
 
 def _frozen(a, shape, name: str, camera: str) -> np.ndarray:
@@ -82,7 +82,8 @@ class Camera:
         R = self.R
         err = np.abs(R @ R.T - np.eye(3)).max()
         if err > ORTHO_TOL:
-            raise CalibError(f"camera {n!r}: R is not orthonormal (max |R R^T - I| = {err:.2g})")
+            raise CalibError(f"camera {n!r}: R is not orthonormal (max |R R^T - I| = {err:.2g}, more than the "
+                             f"tolerance {ORTHO_TOL:g}; write R with at least 6 decimals)")
         if np.linalg.det(R) < 0:
             raise CalibError(f"camera {n!r}: R has det -1 (a reflection, not a rotation)")
         w, h = (int(v) for v in self.image_size)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,6 +58,8 @@ class Rig:
             if cam.name != name:
                 raise CalibError(f"camera {name!r}: its name field says {cam.name!r}")
         up = np.asarray(self.up, float)
+        if up.shape != (3,) or not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
+            raise CalibError(f"world_up must be three finite numbers, not all zero; got {up.tolist()}")
         object.__setattr__(self, "up", up / np.linalg.norm(up))
 
     @property
@@ -83,9 +86,33 @@ class Rig:
         return metres_per_unit(self.units)
 
 
+def _not_a_number(v) -> str | None:
+    """Why the JSON value ``v`` is not a number (None if it is one): a quoted "188", true, null, an object."""
+    if isinstance(v, (bool, np.bool_)):
+        return f"{str(v).lower()}, not a number"
+    if isinstance(v, numbers.Real):
+        return None
+    if isinstance(v, str):
+        return f"the string {v[:20]!r}, not a number (write numbers without quotes)"
+    return "null, not a number" if v is None else f"a {type(v).__name__}, not a number"
+
+
 def _finite(value, where: str):
+    """A JSON number or (nested) list of numbers -> float array; a one-line CalibError naming
+    ``where`` for anything else (numbers given as strings included), or for NaN and infinity."""
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, (list, tuple)):
+            stack.extend(v)
+        elif isinstance(v, np.ndarray):
+            stack.extend(v.ravel().tolist())
+        elif (why := _not_a_number(v)) is not None:
+            raise CalibError(f"{where} holds {why}")
     try:
         arr = np.asarray(value, dtype=float)
+    except OverflowError:
+        raise CalibError(f"{where} holds a number too large for a float") from None
     except (TypeError, ValueError):
         raise CalibError(f"{where} is not a number or a regular array of numbers") from None
     if not np.all(np.isfinite(arr)):
@@ -136,12 +163,19 @@ def rig_from_dict(d: dict, source: str = "calib.json") -> Rig:
         f = d["floor"]
         if not isinstance(f, dict) or "normal" not in f:
             raise CalibError(f"{source}: 'floor' needs 'normal' and 'offset'")
+        offset = _finite(f.get("offset", 0.0), f"{source}: floor offset")
+        if offset.shape != ():
+            raise CalibError(f"{source}: floor offset must be one number")
         try:
-            floor = Plane(_finite(f["normal"], f"{source}: floor normal"), float(f.get("offset", 0.0)))
+            floor = Plane(_finite(f["normal"], f"{source}: floor normal"), float(offset))
         except CalibError as e:
-            raise CalibError(f"{source}: {e}") from None
+            msg = str(e)
+            raise CalibError(msg if msg.startswith(source) else f"{source}: {msg}") from None
     up = _finite(d.get("world_up", [0, 0, 1]), f"{source}: world_up")
-    return Rig(cameras, floor, up, units)
+    try:
+        return Rig(cameras, floor, up, units)
+    except CalibError as e:
+        raise CalibError(f"{source}: {e}") from None
 
 
 def rig_to_dict(rig: Rig) -> dict:
@@ -161,6 +195,10 @@ def load_calib(path) -> Rig:
         d = json.loads(path.read_text(), parse_constant=lambda c: math.nan)
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise CalibError(f"{path}: not valid JSON ({e})") from None
+    except RecursionError:
+        raise CalibError(f"{path}: not valid JSON (nested too deeply)") from None
+    except OSError as e:
+        raise CalibError(f"{path}: cannot read the calibration file ({e.strerror})") from None
     return rig_from_dict(d, str(path))
 
 

@@ -120,3 +120,31 @@ def test_malformed_fields_name_the_field(tmp_path, edit, words):
 def test_missing_file(tmp_path):
     with pytest.raises(CalibError, match="no such calibration file"):
         load_calib(tmp_path / "nope.json")
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d["cameras"]["B"]["K"][0].__setitem__(0, "188"), ["'B'", "'K'", "the string '188'", "quotes"]),
+    (lambda d: d["cameras"]["B"].__setitem__("image_size", ["1920", 1080]), ["'image_size'", "'1920'"]),
+    (lambda d: d["cameras"]["B"]["t"].__setitem__(2, True), ["'t'", "true"]),
+    (lambda d: d["floor"].__setitem__("offset", "0.02"), ["floor offset", "'0.02'"]),
+    (lambda d: d["floor"].__setitem__("offset", None), ["floor offset", "null"]),
+    (lambda d: d.__setitem__("world_up", [0, 0, 0]), ["world_up", "not all zero"]),
+    (lambda d: d.__setitem__("world_up", [0, 1]), ["world_up", "three"]),
+])
+def test_numbers_given_as_strings_and_odd_values_are_refused(tmp_path, edit, words):
+    save_calib(_rig(), tmp_path / "calib.json")
+    d = json.loads((tmp_path / "calib.json").read_text())
+    edit(d)
+    (tmp_path / "calib.json").write_text(json.dumps(d))
+    with pytest.raises(CalibError) as e:
+        load_calib(tmp_path / "calib.json")
+    _assert_one_line(e, tmp_path / "calib.json", *words)
+
+
+def test_rotation_rounded_to_3_decimals_is_refused_with_the_tolerance(tmp_path):
+    path = _write_bad(tmp_path, lambda c: c.__setitem__("R", np.round(c["R"], 3).tolist()))
+    with pytest.raises(CalibError, match="not orthonormal") as e:
+        load_calib(path)
+    _assert_one_line(e, path, "'B'", "tolerance 1e-05", "6 decimals")
+    path = _write_bad(tmp_path / "six", lambda c: c.__setitem__("R", np.round(c["R"], 6).tolist()))
+    assert load_calib(path)["B"].R.shape == (3, 3)  # six decimals meet the tolerance
