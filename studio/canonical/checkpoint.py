@@ -47,13 +47,18 @@ def read_checkpoint(path) -> dict:
         raise InputError(f"{path}: not a readable checkpoint ({type(e).__name__})") from None
     if not isinstance(blob, dict) or blob.get("format") != FORMAT:
         raise InputError(f"{path}: not a studio shadow-CNN checkpoint")
-    if blob.get("format_version", 0) > FORMAT_VERSION:
-        raise InputError(f"{path}: checkpoint format {blob['format_version']} is newer than this "
+    version = blob.get("format_version", 0)
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise InputError(f"{path}: checkpoint format_version must be an integer, got {str(version)[:40]!r}")
+    if version > FORMAT_VERSION:
+        raise InputError(f"{path}: checkpoint format {version} is newer than this "
                          f"studio supports ({FORMAT_VERSION})")
+    if not isinstance(blob.get("model"), dict) or not isinstance(blob.get("state_dict"), dict):
+        raise InputError(f"{path}: checkpoint lacks its model config or weights ('model', 'state_dict')")
     try:
         blob["config"] = ModelConfig.from_dict(blob["model"])
     except (TypeError, ValueError) as e:
-        raise InputError(f"{path}: bad model config in checkpoint ({e})") from None
+        raise InputError(f"{path}: bad model config in checkpoint ({str(e)[:200]})") from None
     return blob
 
 
@@ -77,7 +82,7 @@ def load_model(path, expect: ModelConfig | None = None, device: str = "cpu"):
     model = build_model(cfg)
     try:
         model.load_state_dict(blob["state_dict"])
-    except RuntimeError:
+    except (RuntimeError, TypeError, ValueError, AttributeError):  # missing, extra or misshapen tensors
         raise InputError(f"{path}: weights do not match the stored config "
                          f"(version {cfg.version}); the checkpoint is damaged or from another build") from None
     return model.to(device).eval(), cfg, blob

@@ -20,7 +20,14 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+from studio.canonical.illumination import VARIANTS
+
 ARCH_VERSION = 1
+# the ranges a stored config may take (the paper's model: n 512, 64 channels, 15x15 kernels)
+LIMITS = {"n": (4, 4096), "in_channels": (1, 16), "base_channels": (1, 1024), "latent_channels": (1, 1024),
+          "n_down": (0, 10), "latent_kernel": (1, 63), "n_transform": (0, 64), "version": (0, 10**6)}
+MAX_PARAMETERS = 200_000_000
+_FIELD_TYPES = {"int": int, "bool": bool, "str": str}
 
 
 @dataclass(frozen=True)
@@ -56,10 +63,35 @@ class ModelConfig:
     version: int = ARCH_VERSION
 
     def __post_init__(self):
+        self._check_fields()
         if self.n % (1 << self.n_down):
             raise ValueError(f"N = {self.n} is not divisible by 2^{self.n_down}")
         if self.latent_kernel % 2 == 0:
             raise ValueError(f"latent_kernel must be odd, got {self.latent_kernel}")
+
+    def _check_fields(self) -> None:
+        """ValueError for a field of the wrong type or outside :data:`LIMITS`, or a model past
+        :data:`MAX_PARAMETERS` (a damaged checkpoint must not build a model that fills the memory)."""
+        for f in fields(self):
+            v, kind = getattr(self, f.name), _FIELD_TYPES[f.type]
+            if not isinstance(v, kind) or (kind is int and isinstance(v, bool)):
+                raise ValueError(f"{f.name} must be {kind.__name__}, got {v!r}"[:120])
+            lo, hi = LIMITS.get(f.name, (v, v)) if kind is int else (v, v)
+            if not lo <= v <= hi:
+                raise ValueError(f"{f.name} must be in {lo}..{hi}, got {v}")
+        if self.illumination not in VARIANTS:
+            raise ValueError(f"illumination must be one of {', '.join(VARIANTS)}, got {self.illumination[:40]!r}")
+        if self.parameter_estimate() > MAX_PARAMETERS:
+            raise ValueError(f"the model would have about {self.parameter_estimate():.3g} parameters "
+                             f"(more than {MAX_PARAMETERS:.0e})")
+
+    def parameter_estimate(self) -> int:
+        """An upper bound on the weights of :func:`build_model` (convs only; the biases and norms are few)."""
+        c, k = self.latent_channels, self.latent_kernel
+        transform = c * k * k + c * c if self.separable else c * c * k * k
+        widest = max(c, self.base_channels)
+        return (self.n_transform * transform + 2 * 2 * 16 * widest * widest * self.n_down
+                + 9 * (self.in_channels + 2) * widest)
 
     @property
     def latent_size(self) -> int:

@@ -17,7 +17,7 @@ from calib.virtual import DEFAULT_PAD, CanonicalFrame
 from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.canonicalize import canonical_mask, estimate_subject
 from studio.canonical.checkpoint import load_model
-from studio.canonical.illumination import light_geometry
+from studio.canonical.illumination import light_geometry, n_channels
 from studio.canonical.inputs import live_inputs, to_occupancy
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
@@ -43,6 +43,16 @@ class CanonicalPrediction:
     theta: np.ndarray
 
 
+def _stored_pad(blob: dict, path: Path, default: float) -> float:
+    """The checkpoint's ``meta["pad"]`` (texture side / height), or ``default``; InputError if it is not > 0."""
+    meta = blob.get("meta", {})
+    pad = meta.get("pad", default) if isinstance(meta, dict) else None
+    ok = not isinstance(pad, bool) and isinstance(pad, (int, float)) and 0 < pad <= 1e6
+    if not ok:
+        raise InputError(f"{path}: the checkpoint's meta pad must be a positive number, got {str(pad)[:40]!r}")
+    return float(pad)
+
+
 class ShadowPredictor:
     """A loaded CNN; ``predict`` canonicalises a mask and predicts the shadow for each light."""
 
@@ -52,7 +62,11 @@ class ShadowPredictor:
             raise InputError(f"{path}: CNN weights not found" + (
                 "" if checkpoint else " (the shipped model is missing; pass --checkpoint)"))
         self.model, self.cfg, blob = load_model(path, device=device)
-        self.device, self.pad, self.path = device, float(blob.get("meta", {}).get("pad", pad)), path
+        self.device, self.pad, self.path = device, _stored_pad(blob, path, pad), path
+        wanted = 1 + n_channels(self.cfg.illumination) + self.cfg.prior
+        if self.cfg.in_channels != wanted:
+            raise InputError(f"{path}: the model reads {self.cfg.in_channels} input channels, but its "
+                             f"illumination {self.cfg.illumination!r} and prior {self.cfg.prior} give {wanted}")
 
     @property
     def n(self) -> int:

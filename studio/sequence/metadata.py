@@ -23,6 +23,8 @@ def read_json(path: Path) -> dict:
         raise InputError(f"{path}: cannot read the file ({e.strerror})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise InputError(f"{path}: not valid JSON ({e})") from None
+    except RecursionError:
+        raise InputError(f"{path}: not valid JSON (nested too deeply)") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")
     return data
@@ -35,9 +37,8 @@ def read_metadata(seq_dir: Path) -> dict:
         return {}
     meta = read_json(path)
     fps = meta.get("fps")
-    if fps is not None and (isinstance(fps, bool) or not isinstance(fps, (int, float))
-                            or not math.isfinite(fps) or fps <= 0):
-        raise InputError(f"{path}: 'fps' must be a positive number, got {fps!r}")
+    if fps is not None and not _positive_number(fps):
+        raise InputError(f"{path}: 'fps' must be a positive number, got {str(fps)[:20]!r}")
     n = meta.get("n_frames")
     if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n <= 0):
         raise InputError(f"{path}: 'n_frames' must be a positive integer, got {n!r}")
@@ -45,3 +46,13 @@ def read_metadata(seq_dir: Path) -> dict:
     if cams is not None and (not isinstance(cams, list) or not all(isinstance(c, str) for c in cams)):
         raise InputError(f"{path}: 'cameras' must be a list of camera names")
     return meta
+
+
+def _positive_number(value) -> bool:
+    """True for a finite JSON number > 0 (not true/false, not a quoted number, not an int past float's range)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value)) and value > 0
+    except OverflowError:
+        return False

@@ -94,7 +94,7 @@ def _parse_frames(frames, path: Path) -> dict[int, tuple[np.ndarray, float]]:
     for i, entry in enumerate(frames):
         try:
             frame, g, h = int(entry["frame"]), np.asarray(entry["g"], float), float(entry["h"])
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, OverflowError):
             raise InputError(f"{path}: frames[{i}] needs 'frame', 'g' [x, y, z] and 'h'") from None
         if g.shape != (3,) or not np.all(np.isfinite(g)) or not math.isfinite(h) or h <= 0:
             raise InputError(f"{path}: frames[{i}] (frame {frame}) needs a finite g [x, y, z] and h > 0")
