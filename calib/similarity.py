@@ -22,6 +22,7 @@ from calib.errors import CalibError
 from calib.plane import Plane
 
 UNITS = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001}
+PLAUSIBLE_HEIGHT = (0.3, 3.0)  # metres: a subject outside this is most likely a unit error
 
 
 def metres_per_unit(units: str, where: str = "calib.json") -> float:
@@ -30,6 +31,36 @@ def metres_per_unit(units: str, where: str = "calib.json") -> float:
         return UNITS[units]
     except (KeyError, TypeError):
         raise CalibError(f"{where}: units must be one of {', '.join(UNITS)}, got {units!r}") from None
+
+
+def unit_fix(height_m: float, units: str) -> str | None:
+    """The unit that makes a subject ``height_m`` metres tall (measured with lengths in ``units``)
+    plausible, i.e. within PLAUSIBLE_HEIGHT (the nearest to a person's 1.7 m); None if it already is,
+    or if no unit of :data:`UNITS` makes it so (a scale error rather than a unit error)."""
+    lo, hi = PLAUSIBLE_HEIGHT
+    if lo <= height_m <= hi or not np.isfinite(height_m) or height_m <= 0:
+        return None
+    fits = {u: height_m * m / UNITS[units] for u, m in UNITS.items() if lo <= height_m * m / UNITS[units] <= hi}
+    return min(fits, key=lambda u: abs(np.log(fits[u] / 1.7)), default=None)
+
+
+def height_hint(height_m: float, units: str, where: str, fix: str, otherwise: str = "") -> str | None:
+    """One line for a subject ``height_m`` metres tall outside PLAUSIBLE_HEIGHT (None when it is within),
+    ``where`` naming it (e.g. "the subject (coarse hull of frame 0)"): the unit (of :data:`UNITS`) that
+    would make it plausible and ``fix``, what to do (formatted with ``unit``, e.g. "pass --units
+    {unit}"); when no unit does, the factor that would give a person's 1.7 m and ``otherwise``.
+    """
+    lo, hi = PLAUSIBLE_HEIGHT
+    if lo <= height_m <= hi:
+        return None
+    head = f"{where} is {height_m:.4g} m tall, outside the plausible {lo:g}-{hi:g} m"
+    unit = unit_fix(height_m, units)
+    if unit is None:
+        return f"{head}: check the scale of the lengths (x {1.7 / height_m:.3g} would give 1.7 m)" + (
+            f"; {otherwise}" if otherwise else "")
+    factor = UNITS[unit] / UNITS[units]
+    return (f"{head}: its lengths look like {unit}, not {units} (x {factor:g} gives {height_m * factor:.3g} m); "
+            + fix.format(unit=unit))
 
 
 def rotation_between(a, b) -> np.ndarray:

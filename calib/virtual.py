@@ -15,7 +15,6 @@ texture reads as the eye sees it, not mirrored).
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +23,7 @@ from calib.camera import Camera
 from calib.errors import InputError
 
 DEFAULT_PAD = 1.3
+OVERHEAD = 0.999  # |n . up| past which an eye is "straight above" the subject (CanonicalFrame.overhead)
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,14 +68,19 @@ class CanonicalFrame:
         dist = np.linalg.norm(O - eye)
         if dist < 1e-6:
             raise InputError(f"{name}: the eye is at the subject's centre")
-        view = (O - eye) / dist
-        if abs(view @ self.up) > 0.999:
-            warnings.warn(f"{name}: the eye is almost straight above the subject; "
-                          "the texture's up axis falls back to a fixed world axis", stacklevel=2)
         f = self.n * dist / self.side
         c = (self.n - 1) / 2
         K = [[f, 0, c], [0, f, c], [0, 0, 1]]
         return Camera.look_at(eye, O, self.up, K=K, image_size=(self.n, self.n), name=name)
+
+    def overhead(self, eye) -> bool:
+        """True when ``eye`` (3,) world is almost straight above (or below) the body centre O,
+        ``|n . up| > OVERHEAD``: the texture's up axis is then ill-conditioned (straight above,
+        :meth:`Camera.look_at` falls back to a fixed world axis). :meth:`camera` does not warn;
+        the callers that know the eye say so once (``studio.pipeline.plausible``)."""
+        d = self.center - np.asarray(eye, float)
+        dist = np.linalg.norm(d)
+        return bool(dist > 0 and abs(d @ self.up) / dist > OVERHEAD)
 
     def normal(self, eye) -> np.ndarray:
         """(3,) float, world: the canonical plane's unit normal (O - eye) / |O - eye| for ``eye`` (3,) world."""

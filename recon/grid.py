@@ -15,6 +15,7 @@ import numpy as np
 from calib.errors import InputError
 
 MAX_VOXELS = 512**3
+MIN_RESOLUTION = 2  # the coarsest R^3-equivalent grid
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,8 +48,8 @@ class Grid:
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         ext = np.maximum(hi - lo, 1e-9)
         if voxel_size is None:
-            if not resolution or resolution < 2:
-                raise InputError(f"voxel grid: resolution must be >= 2, got {resolution}")
+            if not resolution or resolution < MIN_RESOLUTION:
+                raise InputError(f"voxel grid: resolution must be >= {MIN_RESOLUTION}, got {resolution}")
             voxel_size = float(np.cbrt(np.prod(ext) / float(resolution) ** 3))
         dims = np.maximum(1, np.ceil(ext / voxel_size - 1e-9)).astype(int)
         origin = 0.5 * (lo + hi) - 0.5 * dims * voxel_size

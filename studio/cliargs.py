@@ -20,9 +20,13 @@ from calib.errors import InputError
 
 
 def arg(help: str, default: Any = MISSING, *, positional: bool = False, short: str | None = None,
-        default_factory: Any = MISSING):
-    """A config field with its help text; ``positional`` fields have no ``--`` prefix."""
-    meta = {"help": help, "positional": positional, "short": short}
+        default_factory: Any = MISSING, check: Callable[[Any], Any] | None = None):
+    """A config field with its help text; ``positional`` fields have no ``--`` prefix.
+
+    ``check(value)`` runs when the arguments are parsed (:func:`config_from_namespace`), before
+    any work, on a value that is not None; it raises a one-line InputError naming the option.
+    """
+    meta = {"help": help, "positional": positional, "short": short, "check": check}
     if default_factory is not MISSING:
         return field(default_factory=default_factory, metadata=meta)
     return field(default=default, metadata=meta)
@@ -79,9 +83,24 @@ def add_config_arguments(parser: argparse.ArgumentParser, config_cls: type) -> N
 
 
 def config_from_namespace(config_cls: type, ns: argparse.Namespace):
-    """The config dataclass filled from parsed arguments."""
+    """The config dataclass filled from parsed arguments, each checked by its field's ``check``."""
+    values = vars(ns)
+    for f in dataclasses.fields(config_cls):
+        check = f.metadata.get("check")
+        if check is not None and values.get(f.name) is not None:
+            check(values[f.name])
     names = {f.name for f in dataclasses.fields(config_cls)}
-    return config_cls(**{k: v for k, v in vars(ns).items() if k in names})
+    return config_cls(**{k: v for k, v in values.items() if k in names})
+
+
+def voxel_resolution(value: int) -> None:
+    """``--resolution``: 0 (derive the voxel from the outputs) or an R^3-equivalent grid of at least
+    ``recon.grid.MIN_RESOLUTION``."""
+    from recon.grid import MIN_RESOLUTION
+
+    if value != 0 and value < MIN_RESOLUTION:
+        raise InputError(f"--resolution: must be 0 (derive the voxel from the outputs) or at least "
+                         f"{MIN_RESOLUTION}, got {value}")
 
 
 def parse_size(text: str) -> tuple[int, int]:

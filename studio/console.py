@@ -19,7 +19,8 @@ def info(message: str) -> None:
 
 
 def warn(message: str) -> None:
-    get_console().print(f"[yellow]warning:[/yellow] {message}")
+    """Print one warning, on one line however long (a cause said once; grouped by the caller)."""
+    get_console().print(f"[yellow]warning:[/yellow] {message}", soft_wrap=True)
 
 
 def progress(iterable, total: int | None = None, description: str = "working"):

@@ -6,7 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from studio.cliargs import Command, arg
+from studio.cliargs import Command, arg, voxel_resolution
+from studio.pipeline.lights import parse_lights
 
 
 @dataclass
@@ -17,14 +18,16 @@ class ProcessConfig:
     camera: str | None = arg("the monocular camera (default: the first with RGB frames)", default=None)
     hull_cameras: list[str] | None = arg("the hull's cameras: names, or all-but-mono (default: all)", default=None)
     lights: list[str] | None = arg("point lights: x y z [x y z ...] in the calibration's frame and unit, "
-                                   "or a lights.json (default: one key light beside the camera)", default=None)
+                                   "or a lights.json (default: one key light beside the camera)", default=None,
+                                   check=parse_lights)
     units: Literal["m", "dm", "cm", "mm"] | None = arg("the calibration's length unit "
                                                        "(default: calib.json's 'units', else m)", default=None)
     checkpoint: Path | None = arg("CNN checkpoint (default: the shipped weights)", default=None)
     temporal: list[str] = arg("temporal smoothing of the CNN's shadows, each scored: none, ema[:alpha=0.5], "
                               "median[:window=5], flow[:window=5,sigma=1.5] (several may be given)",
                               default_factory=lambda: ["none"])
-    resolution: int = arg("voxel grid R (R^3-equivalent) for the hull; 0 derives it from the outputs", default=128)
+    resolution: int = arg("voxel grid R (R^3-equivalent) for the hull; 0 derives it from the outputs", default=128,
+                          check=voxel_resolution)
     outside: Literal["keep", "carve"] = arg("hull voxels outside a camera's image: keep (that camera "
                                             "cannot tell) or carve", default="keep")
     frames: list[int] | None = arg("only these frame indices (default: all)", default=None)

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-from studio.cliargs import Command, arg
+from studio.cliargs import Command, arg, voxel_resolution
+from studio.pipeline.lights import parse_lights
 
 
 @dataclass
@@ -20,11 +21,12 @@ class ReconConfig:
     cameras: Path | None = arg("calib.json (default: SEQ_DIR/calib.json)", default=None)
     use: list[str] | None = arg("only these cameras (default: all)", default=None)
     frames: list[int] | None = arg("only these frame indices (default: all)", default=None)
-    resolution: int = arg("R for an R^3-equivalent voxel grid; 0 derives the voxel from the outputs", default=128)
+    resolution: int = arg("R for an R^3-equivalent voxel grid; 0 derives the voxel from the outputs", default=128,
+                          check=voxel_resolution)
     texture_size: int = arg("canonical shadow size N (texels per side)", default=128)
     pad: float = arg("canonical texture side / subject height", default=1.3)
     lights: list[str] | None = arg("point lights for hull shadows: x y z [x y z ...] in the calibration's "
-                                   "frame and unit, or a lights.json", default=None)
+                                   "frame and unit, or a lights.json", default=None, check=parse_lights)
     units: Literal["m", "dm", "cm", "mm"] | None = arg("the calibration's length unit "
                                                        "(default: calib.json's 'units', else m)", default=None)
     outside: Literal["keep", "carve"] = arg("voxels outside a camera's image: keep (that camera cannot tell) "

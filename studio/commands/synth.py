@@ -26,7 +26,9 @@ class SynthSequenceConfig:
                                  default_factory=lambda: ["cam00"])
     samples: int = arg("Cycles samples per pixel for RGB (denoised)", default=8)
     radius: list[float] = arg("ring radius range MIN MAX in metres", default_factory=lambda: [3.0, 5.0])
-    height: list[float] = arg("camera height range MIN MAX in metres", default_factory=lambda: [1.5, 3.0])
+    camera_height: list[float] = arg("camera height range MIN MAX in metres", default_factory=lambda: [1.5, 3.0])
+    height: Optional[float] = arg("the character's standing height in metres (default: the shipped character's "
+                                  "own, or a glTF file's units as metres)", default=None)
     distortion: bool = arg("give the cameras mild random lens distortion", default=False)
     layout: Literal["staggered", "even"] = arg("ring layout: staggered spreads the silhouette directions "
                                                "(no two cameras face each other), even spreads the azimuths",

@@ -32,6 +32,7 @@ from recon.shadow import canonical_shadow
 from recon.subject import subject_root
 from studio.console import info, progress, warn
 from studio.pipeline.parallel import cpu_workers, map_frames
+from studio.pipeline.plausible import full_masks, warn_full_masks
 from studio.pipeline.scene import COARSE, Scene
 
 
@@ -81,6 +82,8 @@ class HullFrame:
         shadows: (K, N, N) bool, the hull's canonical shadow per scene light on ``canonical``.
         record: the frame's line of subject.json (voxels, pieces, triangles, ms per step).
         outside: camera name -> fraction of the hull outside its image.
+        full: (camera, frame) -> fraction of the image its mask covers, where more than
+            :data:`studio.pipeline.plausible.FULL_MASK`.
     """
 
     frame: int
@@ -91,6 +94,7 @@ class HullFrame:
     shadows: np.ndarray
     record: dict
     outside: dict[str, float] = field(default_factory=dict)
+    full: dict[tuple[str, int], float] = field(default_factory=dict)
 
 
 @dataclass(eq=False)
@@ -182,10 +186,11 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None, worke
         if isinstance(got, HullFrame):
             frames[f] = got
         else:
-            warn(f"frame {f}: {got}; frame skipped")
             skipped.append({"frame": f, "why": got})
     result = HullResult(dict(sorted(frames.items())), sorted(skipped, key=lambda s: s["frame"]), plan)
+    _warn_skipped(result.skipped)
     _warn_outside(result, scene.hull_cameras, cfg.outside)
+    warn_full_masks({k: v for hf in result.frames.values() for k, v in hf.full.items()})
     if out is not None:
         write_json_atomic(out / "subject.json", subject_summary(scene, result), force=True)
     if not frames:
@@ -207,6 +212,7 @@ def _frame_or_skip(f: int, scene: Scene, plan: HullPlan, out: Path | None) -> Hu
         hf = hull_frame(scene, plan, f, masks)
     except InputError as e:
         return str(e).removeprefix(f"frame {f}: ")
+    hf.full = full_masks(scene.hull_cameras, masks, f)
     if out is not None:
         _write_frame(scene, out, hf)
     return hf
@@ -227,12 +233,23 @@ def worst_outside(result: HullResult, names: list[str]) -> dict[str, float]:
     return {n: max((hf.outside.get(n, 0.0) for hf in result.frames.values()), default=0.0) for n in names}
 
 
+def _warn_skipped(skipped: list[dict]) -> None:
+    """One line for the frames that gave no hull: how many, and the first with its reason."""
+    if skipped:
+        first, frames = skipped[0], [s["frame"] for s in skipped]
+        listed = ", ".join(map(str, frames[:10])) + (" ..." if len(frames) > 10 else "")
+        warn(f"{len(skipped)} frame(s) skipped, no hull (listed in subject.json): frame {first['frame']}: "
+             f"{first['why']}" + (f" (frames {listed})" if len(skipped) > 1 else ""))
+
+
 def _warn_outside(result: HullResult, names: list[str], policy: str) -> None:
-    bad = {n: f for n, f in worst_outside(result, names).items() if f > 0}
+    """One line for the cameras whose image the hull leaves: how many, and the worst two."""
+    bad = sorted(((f, n) for n, f in worst_outside(result, names).items() if f > 0), reverse=True)
     if bad:
         what = "kept there (that camera cannot tell)" if policy == "keep" else "carved there"
-        listed = ", ".join(f"{n} {100 * f:.1f}%" for n, f in sorted(bad.items(), key=lambda kv: -kv[1]))
-        warn(f"part of the hull lies outside the image of {len(bad)} camera(s) (at most: {listed}); {what}")
+        listed = ", ".join(f"{n} {100 * f:.1f}%" for f, n in bad[:2]) + (", ..." if len(bad) > 2 else "")
+        warn(f"part of the hull lies outside the image of {len(bad)} camera(s) (worst: {listed}; all in "
+             f"subject.json 'outside_fraction'); {what}")
 
 
 def subject_summary(scene: Scene, result: HullResult) -> dict:
@@ -246,4 +263,11 @@ def subject_summary(scene: Scene, result: HullResult) -> dict:
             "outside_policy": cfg.outside, "sample": cfg.sample, "outside_fraction": worst,
             "texture_size": cfg.texture_size, "pad": cfg.pad, "lights": scene.light_names,
             "resolution": {"requested": cfg.resolution, "outputs_need_m": res.voxel_size, "why": res.reason},
-            "frames": [hf.record for hf in result.frames.values()], "skipped": result.skipped}
+            "frames": [hf.record for hf in result.frames.values()], "skipped": skipped_frames(scene, result.skipped)}
+
+
+def skipped_frames(scene: Scene, hull_skipped: list[dict]) -> list[dict]:
+    """``[{"frame", "why"}]``, by frame: the frames the scene left out (an empty monocular mask) and
+    those the hull stage skipped (``hull_skipped``): what the outputs' ``skipped`` lists."""
+    before = [{"frame": f, "why": why} for f, why in scene.skipped.items()]
+    return sorted(before + list(hull_skipped), key=lambda s: s["frame"])

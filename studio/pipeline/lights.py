@@ -41,6 +41,7 @@ def parse_lights(values, radius: float = 0.0, kind: str = "point") -> list[Light
 
     ``values`` is the list of strings from the command line (or None: no lights given).
     Triples get ``radius`` and ``kind``; a lights.json file says its own (:mod:`studio.render.lights`).
+    The commands also run it as the ``--lights`` check when the arguments are parsed.
     """
     if not values:
         return None
@@ -50,6 +51,9 @@ def parse_lights(values, radius: float = 0.0, kind: str = "point") -> list[Light
     bad = [v for v in values if not _is_number(v)]
     if bad:
         raise InputError(f"--lights: expected x y z numbers or one lights.json file, got {bad[0]!r}")
+    odd = [v for v in values if not np.isfinite(float(v))]
+    if odd:
+        raise InputError(f"--lights: {odd[0]!r} is not a finite number (a light needs a position x y z)")
     if len(values) % 3:
         raise InputError(f"--lights: needs x y z triples, got {len(values)} numbers")
     xyz = np.asarray([float(v) for v in values]).reshape(-1, 3)

@@ -24,6 +24,8 @@ from recon.subject import estimate_floor, lowest_point, ring_up
 from studio.canonical.canonicalize import estimate_subject
 from studio.console import info, progress, warn
 from studio.pipeline.lights import default_light, light_names
+from studio.pipeline.plausible import (check_camera, check_height, check_lights, full_masks, sample_subject,
+                                       warn_full_masks)
 from studio.render.lights import LightSpec
 from studio.sequence import open_sequence
 from studio.sequence.loader import Sequence
@@ -137,8 +139,9 @@ def build_scene(req: SceneRequest) -> Scene:
     level = Similarity.aligning(floor)
     to_world = Similarity(scaled.scale, level.rotation, level.translation)
     world = seq.aligned(to_world)
-    usable, skipped = _mono_frames(world, mono, frames)
+    usable, skipped = _mono_frames(world, mono, frames, hull_names)
     lights = _lights(req.lights, to_world, world, mono, usable)
+    _check_plausible(req, world, units, mono, hull_names, usable, lights)
     if not to_world.is_identity:
         info(f"scene: calibration in {units}, mapped to the internal world (metres, Z up, floor z = 0)")
     return Scene(world, to_world, units, how, estimated, mono, hull_names, usable, lights, skipped)
@@ -178,16 +181,39 @@ def _requested_frames(seq, requested) -> list[int]:
     return frames
 
 
-def _mono_frames(seq, mono, frames) -> tuple[list[int], dict[int, str]]:
-    """The frames whose monocular mask is non-empty, and why the others are left out."""
+def _mono_frames(seq, mono, frames, hull_names) -> tuple[list[int], dict[int, str]]:
+    """The frames whose monocular mask is non-empty, and why the others are left out (said in one
+    line); masks that fill the image are reported here when the hull stage does not read them."""
     if mono is None:
         return frames, {}
-    skipped = {f: f"empty mask in the monocular camera {mono}" for f in frames if not seq.mask(mono, f).any()}
+    skipped, full = {}, {}
+    for f in frames:
+        mask = seq.mask(mono, f)
+        if not mask.any():
+            skipped[f] = f"the mask is empty in the monocular camera {mono}"
+        full.update(full_masks([mono], [mask], f))
     if len(skipped) == len(frames):
         raise InputError(f"{seq.root}: camera {mono!r} has an empty mask in every requested frame")
     if skipped:
-        warn(f"{len(skipped)} frame(s) have an empty mask in {mono} and are skipped: {sorted(skipped)[:10]}")
+        listed = ", ".join(f"{f:06d}" for f in sorted(skipped)[:10]) + (" ..." if len(skipped) > 10 else "")
+        warn(f"{len(skipped)} frame(s) have an empty mask in the monocular camera {mono}, skipped "
+             f"(listed in 'skipped' of the outputs): {listed}")
+    if mono not in hull_names:
+        warn_full_masks(full)
     return [f for f in frames if f not in skipped], skipped
+
+
+def _check_plausible(req: SceneRequest, world, units: str, mono, hull_names, frames, lights) -> None:
+    """The subject's height, the user's lights and the monocular camera (:mod:`studio.pipeline.plausible`),
+    on coarse hulls of a few frames."""
+    samples = sample_subject(world, hull_names, frames, HullOptions(resolution=COARSE, outside=req.outside))
+    fix = ("pass the right --units ({unit})" if req.units else
+           f'set "units": "{{unit}}" in {world.calib_path} (or pass --units {{unit}})')
+    check_height(samples, units, fix)
+    if req.lights:
+        check_lights(lights, req.lights, samples)
+    if mono is not None:
+        check_camera(mono, world.rig[mono].center, samples)
 
 
 def _floor(seq, names, frames, outside) -> tuple[Plane, str, bool]:

@@ -28,7 +28,7 @@ from calib.virtual import CanonicalFrame
 from recon.shadow import canonical_shadow
 from reports.metrics import defined_mean, dice, iou, root_errors
 from studio.pipeline.cnn_stage import Prediction
-from studio.pipeline.hull_stage import HullFrame
+from studio.pipeline.hull_stage import HullFrame, skipped_frames
 from studio.pipeline.scene import Scene
 from temporal.flicker import temporal_error
 from temporal.textures import warp_to
@@ -133,7 +133,8 @@ def _root_row(scene: Scene, hull: HullFrame | None, preds: dict[str, Prediction]
 
 
 def score_sequence(scene: Scene, hulls: dict[int, HullFrame], preds: dict[int, dict[str, Prediction]]) -> dict:
-    """The summary of ``scores.json``: per-frame rows (module docstring), flicker summaries, means."""
+    """The summary of ``scores.json``: per-frame rows (module docstring), flicker summaries, means, and
+    ``skipped``: the frames left out before the stages (an empty monocular mask) or without a hull."""
     refs = References(scene, hulls)
     rows, prev_f = [], None
     for f in scene.frames:
@@ -150,9 +151,11 @@ def score_sequence(scene: Scene, hulls: dict[int, HullFrame], preds: dict[int, d
         prev_f = f
         refs.drop_before(f)
     methods = list(dict.fromkeys(m for p in preds.values() for m in p))
+    no_hull = [{"frame": f, "why": "no visual hull (recon/subject.json says why)"} for f in scene.frames if f not in hulls]
     return {"sequence": str(scene.seq.root), "camera": scene.mono, "hull_cameras": scene.hull_cameras,
             "lights": [list(s.position) for s in scene.lights], "light_names": scene.light_names,
-            "methods": methods, "frames": rows, "flicker": flicker_summary(scene, rows, methods), "means": means(rows)}
+            "methods": methods, "frames": rows, "skipped": skipped_frames(scene, no_hull),
+            "flicker": flicker_summary(scene, rows, methods), "means": means(rows)}
 
 
 def flicker_summary(scene: Scene, rows, methods) -> dict:

@@ -33,9 +33,12 @@ def _makehuman(body_id: str, motion: str | None):
     return MakeHumanCharacter(body_params(body_id), motion, name=f"{MAKEHUMAN_PREFIX}{body_id}")
 
 
-def make_character(name: str, motion: str | None = None):
-    """The character called ``name`` playing ``motion`` (None: its default motion)."""
+def make_character(name: str, motion: str | None = None, height: float | None = None):
+    """The character called ``name`` playing ``motion`` (None: its default motion), scaled to
+    ``height`` metres (None: its own height; glTF characters only)."""
     if name.lower().startswith(MAKEHUMAN_PREFIX):
+        if height is not None:
+            raise InputError(f"--height: {name} has the height of its body; choose another body id instead")
         return _makehuman(name[len(MAKEHUMAN_PREFIX):], motion)
 
-    return GltfCharacter(name, motion)
+    return GltfCharacter(name, motion, height=height)

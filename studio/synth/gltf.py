@@ -29,6 +29,8 @@ from typing import Literal
 import numpy as np
 
 from calib.errors import InputError
+from calib.similarity import height_hint
+from studio.console import warn
 from studio.render.bpyutil import quiet_stdout
 
 GLTF_DIR = Path(__file__).resolve().parents[1] / "assets" / "gltf"
@@ -208,8 +210,9 @@ class GltfCharacter:
 
     def _scale_to(self, height: float | None, reference: str | None) -> None:
         if height is None:
+            self._check_height()
             return
-        if height <= 0:
+        if not (np.isfinite(height) and height > 0):
             raise InputError(f"character {self.name}: height must be positive, got {height}")
         if reference:
             _assign_action(self._action(reference), self._animated)
@@ -218,6 +221,14 @@ class GltfCharacter:
             ref_frame = self.scene.frame_start
         z = self._raw(ref_frame)[:, 2]
         self.root.scale = (height / (z.max() - z.min()),) * 3
+
+    def _check_height(self) -> None:
+        """Warn when the file's units, taken as metres, make an implausible person (a unit error)."""
+        z = self._raw(self.scene.frame_start)[:, 2]
+        fix = "pass --height 1.7 (metres) to scale it"
+        line = height_hint(float(z.max() - z.min()), "m", f"character {self.name} (its units as metres)", fix, fix)
+        if line:
+            warn(line)
 
     def _place(self) -> None:
         """Centre the clip horizontally and find the clip-wide floor offset."""

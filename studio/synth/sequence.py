@@ -107,15 +107,16 @@ def framing_points(character, frames: int) -> np.ndarray:
 def synthesize_sequence(out, character: str = "CesiumMan", motion: str | None = None, frames: int = 30,
                         cameras: int = 8, image_size: tuple[int, int] = (640, 480), seed: int = 0,
                         layout: str = "staggered", rgb_cameras: tuple[str, ...] = ("cam00",), samples: int = 8,
-                        force: bool = False) -> dict:
+                        force: bool = False, height: float | None = None) -> dict:
     """Write the named ``character`` (:func:`studio.synth.characters.make_character`: CesiumMan,
-    RobotExpressive, makehuman:<body>, a .glb) playing ``motion`` to ``out``, filmed by a ring of
-    ``cameras`` (:class:`~studio.synth.ring.RingSpec` defaults otherwise); :func:`write_sequence`'s summary.
+    RobotExpressive, makehuman:<body>, a .glb; ``height`` metres tall, or its own) playing ``motion`` to
+    ``out``, filmed by a ring of ``cameras`` (:class:`~studio.synth.ring.RingSpec` defaults otherwise);
+    :func:`write_sequence`'s summary.
     """
     ring = RingSpec(n=cameras, image_size=tuple(image_size), layout=layout)
     spec = SequenceSpec(frames=frames, ring=ring, seed=seed, rgb_cameras=tuple(rgb_cameras), samples=samples)
     check_writable(out, force)  # fail before the slow set-up
-    return write_sequence(out, make_character(character, motion), spec, force=force)
+    return write_sequence(out, make_character(character, motion, height=height), spec, force=force)
 
 
 def write_sequence(out, character, spec: SequenceSpec = SequenceSpec(), force: bool = False) -> dict:
@@ -160,7 +161,7 @@ def _write_all(root: Path, character, spec: SequenceSpec) -> dict:
 
 def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings: dict) -> list[dict]:
     floor = rig.floor_or_default()
-    subjects = []
+    subjects, empty = [], {}
     for i in progress(range(frames), total=frames, description=f"synth {character.name}"):
         cf = i % character.n_frames
         t = time.perf_counter()
@@ -168,7 +169,7 @@ def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings:
         for name, cam in rig.cameras.items():
             mask = rasterize_silhouette(verts, character.faces, cam)
             if not mask.any():
-                warn(f"frame {i}: the subject is outside camera {name}; its mask is empty")
+                empty.setdefault(name, []).append(i)
             write_image_atomic(root / name / "masks" / frame_name(i), mask.astype(np.uint8) * 255)
         timings["masks"] += time.perf_counter() - t
         if renderer:
@@ -181,7 +182,18 @@ def _frame_loop(root: Path, character, rig: Rig, renderer, frames: int, timings:
         g, h = subject_truth(verts, character.faces, floor)
         subjects.append({"frame": i, "g": [round(float(x), 6) for x in g], "h": round(h, 6)})
         timings["truth"] += time.perf_counter() - t
+    _warn_empty(empty)
     return subjects
+
+
+def _warn_empty(empty: dict[str, list[int]]) -> None:
+    """One line for the cameras that lost the subject: camera -> the frames where its mask is empty."""
+    if empty:
+        worst = max(empty, key=lambda n: len(empty[n]))
+        frames = empty[worst]
+        warn(f"the subject leaves the image of {len(empty)} camera(s), whose masks are empty there (worst: "
+             f"{worst}, {len(frames)} frame(s) from {frames[0]} to {frames[-1]}); studio process skips those "
+             "frames: widen the ring (--radius) or shorten the motion (--frames)")
 
 
 def _write_metadata(root: Path, character, rig: Rig, spec: SequenceSpec, subjects, timings) -> None:
@@ -206,22 +218,23 @@ def _range(values, name: str) -> tuple[float, float]:
 
 def sequence_spec(cfg) -> SequenceSpec:
     """The :class:`SequenceSpec` that a ``studio synth sequence`` config asks for (any object with
-    its fields: cameras, radius, height, layout, size, distortion, frames, seed, rgb_cameras, samples)."""
+    its fields: cameras, radius, camera_height, layout, size, distortion, frames, seed, rgb_cameras, samples)."""
     rgb = () if [c.lower() for c in cfg.rgb_cameras] == ["none"] else tuple(cfg.rgb_cameras)
     if cfg.samples < 1:
         raise InputError(f"--samples must be at least 1, got {cfg.samples}")
-    ring = RingSpec(n=cfg.cameras, radius=_range(cfg.radius, "radius"), height=_range(cfg.height, "height"),
+    ring = RingSpec(n=cfg.cameras, radius=_range(cfg.radius, "radius"),
+                    height=_range(cfg.camera_height, "camera-height"),
                     layout=cfg.layout, image_size=parse_size(cfg.size), distortion=cfg.distortion)
     return SequenceSpec(frames=cfg.frames, ring=ring, seed=cfg.seed, rgb_cameras=rgb, samples=cfg.samples)
 
 
 def run_synth_sequence(cfg) -> dict:
     """``studio synth sequence``: write the sequence ``cfg`` asks for (its fields as :func:`sequence_spec`, and
-    out, character, motion, check, force), print a summary; :func:`write_sequence`'s summary, with
+    out, character, motion, height, check, force), print a summary; :func:`write_sequence`'s summary, with
     ``"iou"`` (:func:`check_reprojection`) when ``cfg.check``."""
     spec = sequence_spec(cfg)
     check_writable(cfg.out, cfg.force)  # fail before the slow set-up
-    character = make_character(cfg.character, cfg.motion)
+    character = make_character(cfg.character, cfg.motion, height=cfg.height)
     summary = write_sequence(cfg.out, character, spec, force=cfg.force)
     t = summary["timings_s"]
     info(f"wrote {cfg.out}: {spec.frames} frames x {len(summary['cameras'])} cameras "
