@@ -59,6 +59,8 @@ def read_json(path, what: str = "file"):
         raise InputError(f"{path}: {what} not found") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise InputError(f"{path}: not valid JSON ({e})") from None
+    except RecursionError:
+        raise InputError(f"{path}: not valid JSON (nested too deeply)") from None
 
 
 def write_text_atomic(path, text: str, force: bool = True) -> Path:

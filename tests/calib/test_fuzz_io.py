@@ -56,3 +56,13 @@ def test_deeply_nested_json_is_one_line(tmp_path):
     path = tmp_path / "calib.json"
     path.write_text("[" * 100_000 + "]" * 100_000)
     assert load_or_one_line(load_calib, path, names=path) is None
+
+
+def test_deeply_nested_json_files_are_one_line_for_every_reader(tmp_path):
+    from calib.fileio import read_json
+    from studio.sequence.metadata import read_json as read_object
+
+    path = tmp_path / "lights.json"
+    path.write_text("[" * 100_000 + "]" * 100_000)
+    for read in (read_json, read_object):
+        assert load_or_one_line(read, path, names=path) is None
