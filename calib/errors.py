@@ -11,3 +11,11 @@ class InputError(ValueError):
 
 class CalibError(InputError):
     """A calibration that cannot be used (a camera field, or calib.json)."""
+
+
+class OutputError(InputError):
+    """An output that cannot be written: a read-only or full disk, a path that is not a folder.
+
+    A subclass of :class:`InputError` (the root of every one-line error) so that the CLI prints
+    it the same way; the message names the path and says what was kept.
+    """

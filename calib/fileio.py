@@ -5,13 +5,14 @@ Lives in ``calib`` because it is the lowest layer; nothing here knows about came
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from calib.errors import InputError
+from calib.errors import InputError, OutputError
 
 
 def check_writable(path, force: bool = False) -> Path:
@@ -22,20 +23,58 @@ def check_writable(path, force: bool = False) -> Path:
     return path
 
 
+REASONS = {errno.EROFS: "read-only file system", errno.ENOSPC: "no space left on the device",
+           errno.EDQUOT: "disk quota exceeded", errno.ENOTDIR: "a part of the path is a file, not a folder",
+           errno.EACCES: "permission denied", errno.EPERM: "operation not permitted",
+           errno.EISDIR: "is a folder", errno.ENAMETOOLONG: "name too long"}
+
+
+def os_error_reason(e: OSError) -> str:
+    """A short reason for a file-system error: "read-only file system", "no space left on the device", ..."""
+    return REASONS.get(e.errno) or (e.strerror or str(e)).lower()
+
+
+def check_output_dir(path, force: bool = False) -> Path:
+    """Before any work: refuse an output folder that exists (without ``force``), is a file, or cannot
+    be created and written. One-line :class:`OutputError` naming it; nothing is written."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{path}: exists and is not a folder (choose another output folder, or remove it)")
+    check_writable(path, force)
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{path}: cannot be created ({parent} is a file, not a folder); nothing was written")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".studio-probe-", dir=parent))
+    except OSError as e:
+        raise OutputError(f"{path}: cannot be written ({os_error_reason(e)} at {parent}); "
+                          "nothing was written") from None
+    return path
+
+
 @contextmanager
 def atomic_path(path, force: bool = True):
-    """Yield a temporary path beside ``path``; on success rename it over ``path`` atomically."""
+    """Yield a temporary path beside ``path``; on success rename it over ``path`` atomically.
+
+    On any error or interrupt the temporary file is removed, so ``path`` is either its old self or
+    complete. An OSError is raised again naming ``path`` (not the temporary name).
+    """
     path = check_writable(path, force)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp", dir=path.parent)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual permissions
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp", dir=path.parent)
+        os.close(fd)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual permissions
         yield Path(tmp)
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except BaseException as e:
+        if tmp is not None and os.path.exists(tmp):
             os.remove(tmp)
+        if isinstance(e, OSError) and e.errno is not None:
+            raise OSError(e.errno, e.strerror, str(path)) from None
         raise
 
 
@@ -97,7 +136,9 @@ def write_image_atomic(path, image, force: bool = True) -> Path:
         img = img[:, :, ::-1]
     elif img.ndim == 3 and img.shape[2] == 4:
         img = img[:, :, [2, 1, 0, 3]]
+    ok, data = cv2.imencode(Path(path).suffix or ".png", np.ascontiguousarray(img))
+    if not ok:
+        raise InputError(f"{path}: could not encode the image")
     with atomic_path(path, force) as tmp:
-        if not cv2.imwrite(str(tmp), np.ascontiguousarray(img)):
-            raise InputError(f"{path}: could not write the image")
+        tmp.write_bytes(data.tobytes())  # not cv2.imwrite: a full disk then raises OSError, with its reason
     return Path(path)

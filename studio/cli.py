@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import pkgutil
 import sys
 
-import studio.commands
-from calib.errors import InputError
-from studio.cliargs import Command, add_config_arguments, config_from_namespace
-from studio.console import get_console
+from studio import interrupts
+
+interrupts.exit_at_once()  # until main() installs the handlers: Ctrl-C while the imports below run
+
+import studio.commands  # noqa: E402
+from calib.errors import InputError  # noqa: E402
+from calib.fileio import os_error_reason  # noqa: E402
+from studio.cliargs import Command, add_config_arguments, config_from_namespace  # noqa: E402
+from studio.console import get_console  # noqa: E402
 
 
 def discover_commands() -> list[Command]:
@@ -56,24 +62,37 @@ def build_parser(commands: list[Command]) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser(discover_commands())
-    ns = parser.parse_args(argv)
-    cmd: Command | None = getattr(ns, "_command", None)
-    if cmd is None:
-        parser.print_help()
-        return 2
-    console = get_console()
+    """Run one command. Bad input, an output that cannot be written and any other file-system
+    error give one line and exit status 1; Ctrl-C and SIGTERM one line and 130 or 143
+    (:mod:`studio.interrupts`)."""
+    interrupts.install()
     try:
-        cmd.run(config_from_namespace(cmd.config, ns))
-    except InputError as e:
-        if ns.traceback:
-            raise
-        console.print(f"[red]error:[/red] {e}", soft_wrap=True)
-        return 1
-    except KeyboardInterrupt:
-        console.print("[red]interrupted[/red]")
-        return 130
+        console = get_console()
+        parser = build_parser(discover_commands())
+        ns = parser.parse_args(argv)
+        cmd: Command | None = getattr(ns, "_command", None)
+        if cmd is None:
+            parser.print_help()
+            return 2
+        try:
+            cmd.run(config_from_namespace(cmd.config, ns))
+        except (InputError, OSError) as e:
+            if ns.traceback:
+                raise
+            text = describe_os_error(e) if isinstance(e, OSError) else str(e)
+            console.print(f"[red]error:[/red] {text}", soft_wrap=True)
+            return 1
+    except KeyboardInterrupt as e:
+        interrupts.say(interrupts.message(e))
+        gc.freeze()  # the exit's last collection over bpy's and torch's objects took 1 s of the 2 s allowed
+        return interrupts.exit_code(e)
     return 0
+
+
+def describe_os_error(e: OSError) -> str:
+    """One line for a file-system error no stage turned into its own: the path and the reason."""
+    where = e.filename if e.filename is not None else "file system"
+    return f"{where}: {os_error_reason(e)}"
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ real tree and on small fake trees. docs/design.md, "Layering", states the rules:
 
 - packages, lowest first: calib < recon < reports < temporal < studio (``tests`` and
   ``scripts`` sit above all of them: product code never imports them);
-- inside studio, lowest first: [console, cliargs, weights, assets, the ``studio`` package
+- inside studio, lowest first: [console, interrupts, cliargs, weights, assets, the ``studio`` package
   itself] < sequence < canonical < render < synth < pipeline < bench < commands < cli;
 - a module may import modules of its own group or of lower groups, never higher;
 - no module of studio/commands imports another studio/commands module;
@@ -26,7 +26,7 @@ from pathlib import Path
 PACKAGES = ("calib", "recon", "reports", "temporal", "studio")
 PACKAGE_RANK = {"calib": 0, "recon": 1, "reports": 2, "temporal": 3, "studio": 4,
                 "tests": 5, "scripts": 5}
-STUDIO_GROUPS = (("console", "cliargs", "weights", "assets", ""), ("sequence",), ("canonical",),
+STUDIO_GROUPS = (("console", "interrupts", "cliargs", "weights", "assets", ""), ("sequence",), ("canonical",),
                  ("render",), ("synth",), ("pipeline",), ("bench",), ("commands",), ("cli",))
 STUDIO_RANK = {name: rank for rank, names in enumerate(STUDIO_GROUPS) for name in names}
 

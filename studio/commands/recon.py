@@ -42,21 +42,24 @@ class ReconConfig:
 
 
 def run_recon(cfg: ReconConfig) -> None:
-    from calib.fileio import check_writable, write_json_atomic
+    from calib.fileio import write_json_atomic
     from studio.console import info
     from studio.pipeline.hull_stage import HullConfig, run_hull_stage
     from studio.pipeline.lights import parse_lights
+    from studio.pipeline.run_folder import RunFolder
     from studio.pipeline.scene import SceneRequest, build_scene
 
-    out = check_writable(cfg.out, cfg.force)
+    folder = RunFolder(cfg.out, cfg.force)  # checked now; complete or marked incomplete at the end
     scene = build_scene(SceneRequest(seq_dir=cfg.seq_dir, cameras=cfg.cameras, hull_cameras=cfg.use,
                                      lights=parse_lights(cfg.lights) or [], frames=cfg.frames, units=cfg.units,
                                      outside=cfg.outside, needs_mono=False, only=cfg.use))
-    write_json_atomic(out / "scene.json", scene.to_dict())
     hull = HullConfig(resolution=cfg.resolution, texture_size=cfg.texture_size, pad=cfg.pad, outside=cfg.outside,
                       sample=cfg.sample, smooth=cfg.smooth, subvoxel=cfg.subvoxel, decimate=cfg.decimate)
-    result = run_hull_stage(scene, hull, out, cfg.workers)
-    info(f"wrote {len(result.frames)} hull(s) to {out}")
+    with folder as out:
+        write_json_atomic(out / "scene.json", scene.to_dict())
+        folder.done("scene")
+        result = run_hull_stage(scene, hull, out, cfg.workers)
+    info(f"wrote {len(result.frames)} hull(s) to {folder.out}")
 
 
 COMMANDS = [Command(("recon",), ReconConfig, run_recon,

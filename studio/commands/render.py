@@ -48,24 +48,25 @@ class RenderSequenceConfig:
 
 def run_sequence(cfg: RenderSequenceConfig) -> None:
     from calib.errors import InputError
-    from calib.fileio import check_writable
     from studio.console import info
     from studio.pipeline.lights import parse_lights
     from studio.pipeline.render_stage import RenderConfig, run_render_stage
+    from studio.pipeline.run_folder import RunFolder
     from studio.pipeline.scene import SceneRequest, build_scene
     from studio.render.presets import quality
 
     lights = parse_lights(cfg.lights, cfg.radius, cfg.kind)
     if not lights:
         raise InputError("render: give --lights x y z or --lights lights.json")
-    check_writable(cfg.out / "render.json", cfg.force)
+    folder = RunFolder(cfg.out, cfg.force)  # checked now; complete or marked incomplete at the end
     render = RenderConfig(quality(cfg.preset, cfg.width, cfg.samples, cfg.denoise), variants=cfg.variants,
                           scene_json=cfg.scene, multi_light=cfg.multi_light, masks=cfg.masks,
                           texture_size=cfg.texture_size, mode=cfg.render_mode)
     scene = build_scene(SceneRequest(seq_dir=cfg.seq_dir, cameras=cfg.cameras, camera=cfg.camera, lights=lights,
                                      frames=cfg.frames, units=cfg.units))
     shadows = _shadows(cfg, scene, render)
-    summary = run_render_stage(scene, render, shadows, cfg.out)
+    with folder as out:
+        summary = run_render_stage(scene, render, shadows, out)
     for v, s in summary["mean_render_seconds"].items():
         info(f"  {v}: {s:.2f} s per frame")
     if cfg.blend is not None:

@@ -9,7 +9,9 @@ start in milliseconds. They are forked before any progress bar starts its thread
 thread pool (``cv2.setNumThreads`` in a child hangs), so the workers leave it alone.
 
 The workers ignore SIGINT: Ctrl-C reaches the parent, which terminates them, so an interrupt
-stops the whole run at once. A worker's exception comes back to the parent and is raised there.
+stops the whole run at once; SIGTERM (the parent's terminate, or a kill of the whole group) makes a
+worker leave quietly, removing the temporary file it was writing (:func:`studio.interrupts.worker_signals`).
+A worker's exception comes back to the parent and is raised there.
 Results arrive in completion order with their frame; callers sort them, so the outputs do not
 depend on the order (the same function runs on the same inputs either way).
 """
@@ -18,11 +20,11 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import signal
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from calib.errors import InputError
+from studio.interrupts import worker_signals
 
 _STATE: dict[str, Any] = {}  # what the forked workers inherit: the function and its shared arguments
 
@@ -35,10 +37,6 @@ def cpu_workers(n_items: int, workers: int = 0) -> int:
     if workers == 0:
         workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return max(1, min(workers, n_items))
-
-
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _call(item):
@@ -59,7 +57,7 @@ def map_frames(fn: Callable, items: Iterable[int], args: tuple = (), workers: in
             yield item, fn(item, *args)
         return
     _STATE.update(fn=fn, args=args)
-    pool = multiprocessing.get_context("fork").Pool(n, initializer=_ignore_sigint)
+    pool = multiprocessing.get_context("fork").Pool(n, initializer=worker_signals)
     try:
         yield from pool.imap_unordered(_call, items)
         pool.close()

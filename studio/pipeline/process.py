@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from calib.fileio import check_writable, write_json_atomic, write_text_atomic
+from calib.fileio import write_json_atomic, write_text_atomic
 from reports.metrics import defined_mean
 from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
 from studio.console import info, warn
@@ -37,6 +37,7 @@ from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.hull_stage import HullConfig, HullFrame, run_hull_stage
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
 from studio.pipeline.report_stage import SideBySide, write_outputs
+from studio.pipeline.run_folder import RunFolder
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
 from studio.pipeline.scores import References, reference_name, score_sequence, scores_csv
 from studio.pipeline.sweep import render_points, run_sweep
@@ -75,16 +76,19 @@ def _load_predictor(checkpoint):
 
 
 class _Timer:
-    """Wall seconds per stage, and per frame."""
+    """Wall seconds per stage, and per frame; ``on_lap(name)`` hears of each stage done."""
 
     def __init__(self):
         self.seconds: dict[str, float] = {}
         self._t = time.perf_counter()
+        self.on_lap = None
 
     def lap(self, name: str) -> None:
         now = time.perf_counter()
         self.seconds[name] = round(now - self._t, 3)
         self._t = now
+        if self.on_lap is not None:
+            self.on_lap(name)
 
     def summary(self, n_frames: int) -> dict:
         return {"stages_s": self.seconds,
@@ -92,8 +96,12 @@ class _Timer:
 
 
 def run_process(opts: ProcessOptions) -> dict:
-    """Run the stages (module docstring); returns the summary written to ``scores.json``."""
-    out = check_writable(opts.out, opts.force)
+    """Run the stages (module docstring); returns the summary written to ``scores.json``.
+
+    The output folder is checked before any work and filled through a
+    :class:`studio.pipeline.run_folder.RunFolder`: complete, or marked incomplete.
+    """
+    folder = RunFolder(opts.out, opts.force)
     timer = _Timer()
     predictor = _load_predictor(opts.checkpoint)
     n = predictor.n if predictor else opts.hull.texture_size
@@ -105,6 +113,19 @@ def run_process(opts: ProcessOptions) -> dict:
                               + (["temporal"] if predictor and specs else []))
     if opts.render:
         check_render(scene, render_cfg)
+    with folder as out:
+        timer.on_lap = folder.done
+        summary = _run_stages(opts, scene, predictor, specs, render_cfg, timer, out)
+    if opts.report:
+        info(f"process: report in {folder.out / 'report.html'}")
+    info(f"process: done; results in {folder.out}")
+    return summary
+
+
+def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str], render_cfg: RenderConfig,
+                timer: _Timer, out: Path) -> dict:
+    """The stages of :func:`run_process`, writing into ``out``; returns the summary."""
+    n = render_cfg.texture_size
     write_json_atomic(out / "scene.json", scene.to_dict())
     info(f"process: {len(scene.seq.names)} cameras ({len(scene.hull_cameras)} for the hull), "
          f"{len(scene.frames)} frames, monocular camera {scene.mono}, {len(scene.lights)} light(s), "
@@ -139,12 +160,10 @@ def run_process(opts: ProcessOptions) -> dict:
             timer.lap("sweep_render")
         _write_scores(out, summary, timer, len(scene.frames))
     if opts.report:
-        report = write_outputs(scene, summary, preds, References(scene, hulls), side, out,
-                               _settings(opts, render_cfg, specs), timer.seconds)
+        write_outputs(scene, summary, preds, References(scene, hulls), side, out,
+                      _settings(opts, render_cfg, specs), timer.seconds)
         timer.lap("report")
         _write_scores(out, summary, timer, len(scene.frames))
-        info(f"process: report in {report}")
-    info(f"process: done; results in {out}")
     return summary
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from studio.interrupts import native_call
 from studio.render.bpyutil import quiet_stdout
 
 
@@ -76,7 +77,8 @@ def render_array(scene, path: Path | None = None) -> np.ndarray:
         path = Path(tmp)
     try:
         r.filepath = str(path)
-        with quiet_stdout():  # Blender prints a 'Saved: ...' line per render
+        # native_call: Ctrl-C or SIGTERM end the run during the render (studio.interrupts)
+        with quiet_stdout(), native_call(*([tmp] if tmp else [])):  # quiet: a 'Saved: ...' line per render
             bpy.ops.render.render(write_still=True, scene=scene.name)
         return read_exr(path)
     finally:

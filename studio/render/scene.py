@@ -25,6 +25,7 @@ import numpy as np
 from calib.camera import Camera
 from calib.errors import InputError
 from calib.virtual import CanonicalFrame
+from studio.interrupts import import_quietly
 from studio.render import bpyutil, cycles
 from studio.render.blender_camera import apply_camera
 from studio.render.bpyutil import set_mesh_data
@@ -57,8 +58,7 @@ class ShadowScene:
     def __init__(self, camera: Camera, layout: Layout, lights: list[LightSpec], *,
                  samples: int = 16, denoise: bool = True, seed: int = 0, texture_size: int = 128,
                  multi_light: str = "superpose", threads: int = 0):
-        import bpy
-
+        bpy = import_quietly("bpy")  # an interrupt inside bpy's start-up breaks Blender (studio.interrupts)
         if not lights:
             raise InputError("render: at least one light is needed")
         if multi_light not in MULTI_LIGHT:

@@ -44,3 +44,32 @@ def test_read_json_errors_name_the_file(tmp_path):
     bad.write_text("{oops")
     with pytest.raises(InputError, match=r"bad\.json: not valid JSON"):
         read_json(bad)
+
+
+def test_an_os_error_names_the_final_path_and_leaves_nothing(tmp_path):
+    import errno
+
+    target = tmp_path / "mesh.ply"
+    with pytest.raises(OSError) as got:
+        with atomic_path(target) as tmp:
+            raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
+    assert got.value.errno == errno.ENOSPC and got.value.filename == str(target)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_output_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path):
+    from calib.errors import OutputError
+    from calib.fileio import check_output_dir, os_error_reason
+
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    with pytest.raises(OutputError, match="exists and is not a folder"):
+        check_output_dir(afile, force=True)
+    with pytest.raises(OutputError, match=r"afile is a file, not a folder\); nothing was written"):
+        check_output_dir(afile / "sub" / "out")
+    (tmp_path / "done").mkdir()
+    with pytest.raises(InputError, match="already exists"):
+        check_output_dir(tmp_path / "done")
+    assert check_output_dir(tmp_path / "new" / "out") == tmp_path / "new" / "out"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "done"]  # the check wrote nothing
+    assert os_error_reason(OSError(30, "Read-only file system")) == "read-only file system"

@@ -1,0 +1,151 @@
+"""The output folder of one run: checked before any work, then either complete or marked incomplete.
+
+- :class:`RunFolder` checks, before any work, that the folder can be created and written
+  (:func:`calib.fileio.check_output_dir`): one line naming it, nothing written.
+- The stages write into the *work folder*: ``OUT`` itself when it does not exist yet; with
+  ``--force`` over an earlier output, a fresh sibling ``OUT.incomplete`` that replaces ``OUT``
+  only when the run succeeds. So ``OUT`` always holds the files of one run, and ``scores.json``
+  describes exactly the files beside it (an earlier run's per-frame files never stay beside
+  a later run's), and a run that fails or is interrupted leaves the earlier output as it was.
+- While the run is under way the work folder holds :data:`MARKER`; it is removed last, so a
+  folder without it is complete. It says (JSON) the command, the stages done, and, if the run
+  stopped, why: ``{"status": "running" | "failed" | "interrupted", "stages_done": [...],
+  "stopped": {"why": ..., "when": "after the recon stage"}}``. Every other file in the folder is complete
+  (all writes are atomic). A later run refuses a folder with the marker unless ``--force``;
+  resuming from ``stages_done`` is left to a later issue.
+- A file-system error (read-only, disk full, ...) becomes one line naming the path and what
+  was kept (:class:`calib.errors.OutputError`); an interrupt keeps its signal and gains that
+  line's detail (:class:`studio.interrupts.Interrupted`).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+
+from calib.errors import InputError, OutputError
+from calib.fileio import check_output_dir, os_error_reason, read_json, write_json_atomic
+from studio import interrupts
+
+MARKER = "INCOMPLETE.json"
+STAGING_SUFFIX = ".incomplete"
+
+
+def unfinished(path: Path) -> dict | None:
+    """The marker of an unfinished run in folder ``path``, or None (no marker, or unreadable)."""
+    try:
+        data = read_json(Path(path) / MARKER)
+    except InputError:
+        return None if not (Path(path) / MARKER).exists() else {"status": "unknown"}
+    return data if isinstance(data, dict) else {"status": "unknown"}
+
+
+def _check_not_unfinished(out: Path, force: bool) -> None:
+    marker = unfinished(out) if out.is_dir() else None
+    if marker is not None and not force:
+        stopped = marker.get("stopped") or {}
+        why = f": {marker.get('status')}" + (f" {stopped['when']}" if stopped.get("when") else "")
+        raise InputError(f"{out}: holds an unfinished run ({MARKER}{why}); use --force to start it again")
+
+
+class RunFolder:
+    """``with RunFolder(out, force) as work:`` write the run's files into ``work`` (module docstring).
+
+    Construct it before any work (the checks); enter it when the inputs are validated.
+    """
+
+    def __init__(self, out, force: bool = False):
+        self.out = Path(out)
+        _check_not_unfinished(self.out, force)
+        check_output_dir(self.out, force)
+        self.work = self.out.with_name(self.out.name + STAGING_SUFFIX) if self.out.exists() else self.out
+        self.status = {"status": "running", "command": sys.argv, "pid": os.getpid(),
+                       "started": time.strftime("%Y-%m-%dT%H:%M:%S"), "output": str(self.out),
+                       "stages_done": [], "stopped": None}
+        self._remove_hook = None
+
+    # ----- the run -------------------------------------------------------------------------
+    def __enter__(self) -> Path:
+        try:
+            self._clear_staging()
+            self.work.mkdir(parents=True, exist_ok=True)
+            self._write_marker()
+        except OSError as e:
+            raise OutputError(f"{self.out}: cannot be written ({os_error_reason(e)} at {e.filename}); "
+                              f"nothing was written") from None
+        self._remove_hook = interrupts.on_abort(self._aborted)
+        return self.work
+
+    def done(self, stage: str) -> None:
+        """Record that ``stage`` finished (in the marker: what a resume could skip)."""
+        self.status["stages_done"].append(stage)
+        self._write_marker()
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        self._remove_hook()
+        if exc is None:
+            self._finish()
+            return False
+        if isinstance(exc, KeyboardInterrupt):
+            raise interrupts.Interrupted(getattr(exc, "signum", signal.SIGINT), self._stopped(exc)) from None
+        if isinstance(exc, OSError):
+            where = exc.filename if exc.filename is not None else self.work
+            raise OutputError(f"{where}: {os_error_reason(exc)}; {self._stopped(exc)}") from None
+        self._stopped(exc)
+        return False
+
+    # ----- helpers -------------------------------------------------------------------------
+    def _stage_now(self) -> str:
+        done = self.status["stages_done"]
+        return f"after the {done[-1]} stage" if done else "before any stage finished"
+
+    def _stopped(self, exc: BaseException) -> str:
+        """Mark the run stopped by ``exc`` (best effort: the disk may be full); say what was kept."""
+        interrupted = isinstance(exc, KeyboardInterrupt)
+        signum = getattr(exc, "signum", signal.SIGINT)
+        why = interrupts.signal_name(signum) if interrupted else f"{type(exc).__name__}: {exc}"
+        self.status.update(status="interrupted" if interrupted else "failed",
+                           stopped={"why": why, "when": self._stage_now()})
+        try:
+            self._write_marker()
+        except OSError:
+            pass
+        return self.kept()
+
+    def _aborted(self, exc: interrupts.Interrupted) -> str:
+        return self._stopped(exc)
+
+    def kept(self) -> str:
+        """What a stopped run leaves: "stopped <when>; the N files in WORK are complete, MARKER marks ..."."""
+        n = sum(len(files) for _, _, files in os.walk(self.work)) - 1
+        text = (f"stopped {self._stage_now()}; the {max(n, 0)} file(s) in {self.work} are complete and "
+                f"{MARKER} there marks the run unfinished")
+        if self.work != self.out:
+            text += f"; the earlier output in {self.out} is unchanged"
+        return text
+
+    def _write_marker(self) -> None:
+        write_json_atomic(self.work / MARKER, self.status, force=True)
+
+    def _clear_staging(self) -> None:
+        """Remove an earlier run's staging folder (only one that holds the marker: ours)."""
+        if self.work == self.out or not self.work.exists():
+            return
+        if not (self.work / MARKER).is_file():
+            raise OutputError(f"{self.work}: is in the way of the run's work folder and is not one "
+                              f"(no {MARKER}); remove it")
+        shutil.rmtree(self.work)
+
+    def _finish(self) -> None:
+        """Remove the marker; with a staging folder, swap it in for the earlier output."""
+        (self.work / MARKER).unlink()
+        if self.work == self.out:
+            return
+        old = self.out.with_name(f".{self.out.name}.old-{os.getpid()}")
+        os.rename(self.out, old)
+        os.rename(self.work, self.out)
+        shutil.rmtree(old, ignore_errors=True)
