@@ -20,6 +20,11 @@ an interrupt between two writes leaves every file complete. Three places need mo
 - **Forked worker processes** (:mod:`studio.pipeline.parallel`): :func:`worker_signals`
   makes them ignore SIGINT (the parent gets it and ends them) and leave quietly on SIGTERM
   (what ``Pool.terminate`` sends), removing any temporary file they were writing.
+
+Before :func:`install`, while the CLI imports its modules, :func:`exit_at_once` ends the
+process with the one line (a KeyboardInterrupt there would be a traceback). Measured stops on
+a tiny sequence (tests/studio/test_faults.py): carving 0.03 s, the CNN 0.3 s, a Cycles render
+0.2-0.3 s, the import of open3d 0.2-0.3 s, of bpy 0.4-0.9 s.
 """
 
 from __future__ import annotations

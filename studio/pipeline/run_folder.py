@@ -63,7 +63,7 @@ class RunFolder:
         _check_not_unfinished(self.out, force)
         check_output_dir(self.out, force)
         self.work = self.out.with_name(self.out.name + STAGING_SUFFIX) if self.out.exists() else self.out
-        self.status = {"status": "running", "command": sys.argv, "pid": os.getpid(),
+        self.status = {"status": "running", "command": list(sys.argv), "pid": os.getpid(),
                        "started": time.strftime("%Y-%m-%dT%H:%M:%S"), "output": str(self.out),
                        "stages_done": [], "stopped": None}
         self._remove_hook = None
@@ -77,7 +77,7 @@ class RunFolder:
         except OSError as e:
             raise OutputError(f"{self.out}: cannot be written ({os_error_reason(e)} at {e.filename}); "
                               f"nothing was written") from None
-        self._remove_hook = interrupts.on_abort(self._aborted)
+        self._remove_hook = interrupts.on_abort(self._stopped)  # the watchdog's exit
         return self.work
 
     def done(self, stage: str) -> None:
@@ -115,9 +115,6 @@ class RunFolder:
         except OSError:
             pass
         return self.kept()
-
-    def _aborted(self, exc: interrupts.Interrupted) -> str:
-        return self._stopped(exc)
 
     def kept(self) -> str:
         """What a stopped run leaves: "stopped <when>; the N files in WORK are complete, MARKER marks ..."."""

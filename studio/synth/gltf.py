@@ -31,6 +31,7 @@ import numpy as np
 from calib.errors import InputError
 from calib.similarity import height_hint
 from studio.console import warn
+from studio.interrupts import import_quietly
 from studio.render.bpyutil import quiet_stdout
 
 GLTF_DIR = Path(__file__).resolve().parents[1] / "assets" / "gltf"
@@ -156,7 +157,7 @@ class GltfCharacter:
 
     def __init__(self, character="CesiumMan", motion: str | None = None, height: float | None = None,
                  grounding: Literal["frame", "clip"] = "frame", fps: float | None = None):
-        import bpy
+        bpy = import_quietly("bpy")  # not broken by a Ctrl-C (studio.interrupts)
 
         if grounding not in ("frame", "clip"):
             raise InputError(f"grounding must be 'frame' or 'clip', got {grounding!r}")

@@ -24,6 +24,7 @@ import numpy as np
 
 from calib.camera import Camera
 from calib.plane import Plane
+from studio.interrupts import import_quietly
 from studio.render.blender_camera import apply_camera
 from studio.render.bpyutil import diffuse_material, mesh_object, quiet_stdout
 from studio.render.cycles import configure_cycles, render_array, to_srgb8
@@ -59,7 +60,7 @@ class RgbRenderer:
         self._cam_objs = {c.name: _camera_object(self.scene, c.name) for c in self.cameras}
 
     def _proxy_scene(self):
-        import bpy
+        bpy = import_quietly("bpy")  # the first bpy import of a MakeHuman run (studio.interrupts)
 
         scene = bpy.data.scenes.new(f"studio:rgb:{self.character.name}")
         verts = self.character.vertices(0)
