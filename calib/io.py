@@ -60,7 +60,11 @@ class Rig:
         up = np.asarray(self.up, float)
         if up.shape != (3,) or not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
             raise CalibError(f"world_up must be three finite numbers, not all zero; got {up.tolist()}")
-        object.__setattr__(self, "up", up / np.linalg.norm(up))
+        norm = np.linalg.norm(up)  # a unit up is kept as it is, so that saving and loading is exact
+        if abs(norm - 1.0) > 1e-12:
+            up = up / np.abs(up).max()  # first to about 1: the norm of a huge vector would overflow
+            up = up / np.linalg.norm(up)
+        object.__setattr__(self, "up", up)
 
     @property
     def names(self) -> list[str]:

@@ -27,7 +27,9 @@ class Plane:
             raise CalibError(f"floor: normal must be three finite numbers, not all zero; got {self.normal}")
         if not np.isfinite(self.offset):
             raise CalibError("floor: offset is not finite")
-        n = n / np.linalg.norm(n)
+        if abs(np.linalg.norm(n) - 1.0) > 1e-12:  # a unit normal is kept as it is (saved and loaded exactly)
+            n = n / np.abs(n).max()  # first to about 1: the norm of a huge normal would overflow
+            n = n / np.linalg.norm(n)
         n.setflags(write=False)
         object.__setattr__(self, "normal", n)
         object.__setattr__(self, "offset", float(self.offset))

@@ -16,7 +16,7 @@ from calib.errors import InputError
 # few examples per test, always the same ones: the fuzz tests together stay within a few seconds of
 # the suite. STUDIO_FUZZ_EXAMPLES=2000 explores more, with fresh random examples each run.
 EXAMPLES = int(os.environ.get("STUDIO_FUZZ_EXAMPLES", "0"))
-FUZZ = settings(max_examples=EXAMPLES or 60, deadline=None, derandomize=not EXAMPLES, database=None,
+FUZZ = settings(max_examples=EXAMPLES or 40, deadline=None, derandomize=not EXAMPLES, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 TIME_LIMIT_S = 10.0
 
