@@ -10,7 +10,10 @@ what to do (a warning, or an InputError where nothing useful could come out).
   (:func:`full_masks`, :func:`warn_full_masks`).
 
 The subject is measured once per run, on coarse hulls of up to :data:`SAMPLE_FRAMES` frames (the
-first, middle and last; :func:`sample_subject`), before any stage writes a file. Every position
+first, middle and last; :func:`sample_subject`), before any stage writes a file. Each frame has two:
+one that carves what a camera cannot see (no larger than the subject) for the lights and "too
+tall", and one that keeps it (no smaller) for "too small", so that cameras that cut the subject do
+not raise a false alarm. Every position
 here is in the internal world (metres, Z up, floor z = 0; :mod:`studio.pipeline.scene`).
 """
 
@@ -22,7 +25,7 @@ import numpy as np
 
 from calib.errors import InputError
 from calib.plane import Plane
-from calib.similarity import height_hint
+from calib.similarity import PLAUSIBLE_HEIGHT, height_hint
 from calib.virtual import CanonicalFrame
 from recon.frame import HullOptions, carve_frame
 from recon.subject import subject_root
@@ -36,18 +39,22 @@ SAMPLE_FRAMES = 3      # frames whose coarse hulls measure the subject
 
 @dataclass(frozen=True, eq=False)
 class SubjectSample:
-    """One frame's coarse hull, internal world.
+    """One frame's subject from two coarse hulls, internal world: the hull of what every camera sees
+    (voxels outside an image carved: no larger than the subject where the cameras cut it) and the
+    hull that keeps what a camera cannot see (no smaller).
 
     Attributes:
         frame: the frame index.
-        lo, hi: (3,) float, the corners of the hull's bounding box.
-        canonical: the hull's g and h as a canonical frame (its centre O is the body centre).
+        lo, hi: (3,) float, the corners of the seen hull's bounding box.
+        seen: the seen hull's g and h as a canonical frame (its centre O is the body centre).
+        tallest: the height of the hull that keeps the unseen voxels (metres).
     """
 
     frame: int
     lo: np.ndarray
     hi: np.ndarray
-    canonical: CanonicalFrame
+    seen: CanonicalFrame
+    tallest: float
 
     def distance(self, point) -> float:
         """Metres from ``point`` (3,) to the bounding box (0 inside it)."""
@@ -61,36 +68,47 @@ def sample_frames(frames: list[int], n: int = SAMPLE_FRAMES) -> list[int]:
     return sorted({frames[i] for i in idx})
 
 
-def sample_subject(seq, names: list[str], frames: list[int], options: HullOptions) -> list[SubjectSample]:
-    """Coarse hulls (``options``) of the cameras ``names`` in :func:`sample_frames` of ``frames``;
-    a frame without a hull is left out (the hull stage reports it). ``seq`` is in the internal world."""
+def sample_subject(seq, names: list[str], frames: list[int], resolution: int) -> list[SubjectSample]:
+    """The subject in :func:`sample_frames` of ``frames``, from hulls of R = ``resolution`` of the
+    cameras ``names``; a frame without both hulls is left out (the hull stage reports it).
+    ``seq`` is in the internal world."""
     cams, floor, out = [seq.rig[n] for n in names], Plane.floor(), []
     for f in sample_frames(frames):
         masks = [seq.mask(n, f) for n in names]
         if not all(m.any() for m in masks):
             continue
-        try:
-            hull, _ = carve_frame(cams, masks, options, floor, where=f"frame {f}: ")
-        except InputError:
+        seen, kept = (_hull(cams, masks, HullOptions(resolution=resolution, outside=rule), f)
+                      for rule in ("carve", "keep"))
+        if seen is None or kept is None:
             continue
-        pts, size = hull.points(), hull.grid.voxel_size
+        pts, size = seen.points(), seen.grid.voxel_size
         g, h = subject_root(pts, floor, size)
+        tallest = subject_root(kept.points(), floor, size)[1]
         out.append(SubjectSample(f, pts.min(axis=0) - size / 2, pts.max(axis=0) + size / 2,
-                                 CanonicalFrame(g, max(h, size))))
+                                 CanonicalFrame(g, max(h, size)), tallest))
     return out
 
 
+def _hull(cams, masks, options: HullOptions, f: int):
+    try:
+        return carve_frame(cams, masks, options, Plane.floor(), where=f"frame {f}: ")[0]
+    except InputError:
+        return None
+
+
 def check_height(samples: list[SubjectSample], units: str, fix: str) -> None:
-    """Warn when the subject's median height over ``samples`` is implausible (a unit error): the
-    line says which unit would fix it, and ``fix`` what to do (formatted with ``unit``)."""
+    """Warn when the subject is surely too tall (the seen hulls' median height, no larger than the
+    subject) or too small (the kept hulls', no smaller) to be a person: a unit error. The line says
+    which unit would fix it, and ``fix`` what to do (formatted with ``unit``)."""
     if not samples:
         return
-    h = float(np.median([s.canonical.h for s in samples]))
-    frames = ", ".join(str(s.frame) for s in samples)
-    line = height_hint(h, units, f"the subject (coarse hull of frame {frames})", fix,
-                       "check the calibration's lengths (t) and the masks")
-    if line:
-        warn(line)
+    seen = float(np.median([s.seen.h for s in samples]))
+    tallest = float(np.median([s.tallest for s in samples]))
+    h = seen if seen > PLAUSIBLE_HEIGHT[1] else tallest if tallest < PLAUSIBLE_HEIGHT[0] else None
+    if h is not None:
+        frames = ", ".join(str(s.frame) for s in samples)
+        warn(height_hint(h, units, f"the subject (coarse hull of frame {frames})", fix,
+                         "check the calibration's lengths (t) and the masks"))
 
 
 def _named(spec: LightSpec, user) -> str:
@@ -132,7 +150,7 @@ def check_camera(name: str, center, samples: list[SubjectSample]) -> None:
 def _warn_overhead(eyes, samples: list[SubjectSample], kind: str) -> None:
     """One line for the eyes (name, (3,) world position) almost straight above or below the subject's
     centre in a sample (:meth:`calib.virtual.CanonicalFrame.overhead`)."""
-    above = [(name, smp.frame) for name, eye in eyes for smp in samples if smp.canonical.overhead(eye)]
+    above = [(name, smp.frame) for name, eye in eyes for smp in samples if smp.seen.overhead(eye)]
     if above:
         names = sorted({n for n, _ in above})
         warn(f"{kind} {', '.join(repr(n) for n in names)} almost straight above or below the subject's centre "

@@ -4,7 +4,8 @@
 (calib.json's, or one estimated from coarse hulls, and says which), and maps the whole
 rig once, by one :class:`calib.similarity.Similarity`, into the *internal world*: metres,
 Z up, the floor at z = 0. It then places the lights (given in the user's frame, or the
-default key light) and checks what the renderer cannot do. Every stage receives the
+default key light), checks that the subject and the lights are plausible
+(:mod:`studio.pipeline.plausible`) and what the renderer cannot do. Every stage receives the
 :class:`Scene`; none falls back to a default plane, unit or up of its own.
 """
 
@@ -206,7 +207,7 @@ def _mono_frames(seq, mono, frames, hull_names) -> tuple[list[int], dict[int, st
 def _check_plausible(req: SceneRequest, world, units: str, mono, hull_names, frames, lights) -> None:
     """The subject's height, the user's lights and the monocular camera (:mod:`studio.pipeline.plausible`),
     on coarse hulls of a few frames."""
-    samples = sample_subject(world, hull_names, frames, HullOptions(resolution=COARSE, outside=req.outside))
+    samples = sample_subject(world, hull_names, frames, COARSE)
     fix = ("pass the right --units ({unit})" if req.units else
            f'set "units": "{{unit}}" in {world.calib_path} (or pass --units {{unit}})')
     check_height(samples, units, fix)

@@ -154,6 +154,8 @@ def test_bad_input_table(base, tmp_path, capsys, row):
     for w in words:
         assert w in lines[0], (w, lines[0])
     assert "Traceback" not in err and "UserWarning" not in err
+    if "plausible" not in words[2]:  # no false alarm about the height (cameras that cut the subject)
+        assert "outside the plausible" not in err, err
     if rc:
         assert err.strip().splitlines()[-1] == lines[0] and _digest(out) == before  # nothing lost
     else:
