@@ -35,10 +35,9 @@ def process_casters(seq_dir, process_dir, frames, width: int = 320):
         run = json.loads((process_dir / "scene.json").read_text())
     except (OSError, ValueError) as e:
         raise InputError(f"{process_dir / 'scene.json'}: not a studio process output ({e})") from None
-    scene = build_scene(SceneRequest(seq_dir=Path(seq_dir), camera=run["mono"], frames=list(frames),
-                                     lights=[LightSpec(position=(0.0, 0.0, 1.0))]))
-    scene = scene.with_lights([LightSpec(position=tuple(l["position"]), name=l["name"], kind=l.get("kind", "point"),
-                                         radius=float(l.get("radius", 0.0))) for l in run["lights"]])
+    lights = [LightSpec(position=tuple(l["position_user"]), name=l["name"], kind=l.get("kind", "point"),
+                        radius=float(l.get("radius", 0.0))) for l in run["lights"]]  # as the run was given them
+    scene = build_scene(SceneRequest(seq_dir=Path(seq_dir), camera=run["mono"], frames=list(frames), lights=lights))
     cfg = RenderConfig(quality("preview", width=width))
     camera = cfg.quality.render_camera(scene.seq.rig[scene.mono])
     cnn = CanonicalFolder(str(process_dir / "cnn"), scene, 128)

@@ -103,7 +103,7 @@ def render_points(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShado
     res = compare_fast_to_cycles(camera, layout, scene.lights, {f: {"hull": shadows[f].hull,
                                                                     "canonical": shadows[f].gobos["canonical"]}},
                                  {f: mask}, variants=("canonical",), preview=cfg.quality,
-                                 reference_samples=reference_samples, supersample=(2,), indirect=("scale",),
+                                 reference_samples=reference_samples, supersample=(4,), indirect=("bounce",),
                                  repeats=1)["mean"]["canonical"]
     name = f"PSNR (dB) against Cycles at {reference_samples} samples"
     q = cfg.quality

@@ -41,7 +41,7 @@ def _scores(img, ref, where) -> dict:
 def compare_fast_to_cycles(camera: Camera, layout: Layout, lights: list[LightSpec], casters: dict,
                            masks: dict, *, variants=("hull", "canonical"), preview: Quality | None = None,
                            reference_samples: int = 256, static_samples: int | None = None,
-                           supersample=(1, 2), indirect=("none", "scale"), light_samples: int = 16, repeats: int = 5,
+                           supersample=(1, 4), indirect=("none", "bounce"), light_samples: int = 16, repeats: int = 5,
                            dilate_px: int = 2) -> dict:
     """Time the fast render (each of ``supersample`` x ``indirect``, keys ``fast_ss<n>_<indirect>``) and a Cycles ``preview`` per frame and variant;
     PSNR of each against a ``reference_samples`` Cycles render (denoised) of the same frame.

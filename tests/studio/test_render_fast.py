@@ -84,7 +84,7 @@ def test_hull_mask_agrees_with_mesh_shadow(fast):
 
 def test_hull_mask_matches_exactly_with_one_ray(fast):
     fr0, layout, frame, (v, f), _ = fast
-    fr = FastRenderer(CAM, layout, [KEY], TINY, supersample=1, static=(fr0.full, fr0.direct))
+    fr = FastRenderer(CAM, layout, [KEY], TINY, supersample=1, static=(fr0.full, fr0.direct), indirect="none")
     vis = fr.hull_visibility(v, f)[0]
     lit = sm.lit_mask(fr.hits, KEY.L, receivers(layout)) & (fr.direct[0].sum(axis=2) > 0)
     ref = sm.mesh_shadow(fr.hits.points.reshape(-1, 3), KEY.L, v, f).reshape(lit.shape)
@@ -100,7 +100,7 @@ def test_soft_gobo_is_soft_and_deterministic(fast):
     vis = fr.gobo_visibility(0, frame, tex)
     assert vis.min() < 0.05 and ((vis > 0.05) & (vis < 0.95)).sum() > 0  # edges are antialiased
     soft = LightSpec(position=KEY.position, name="key", radius=0.3, power=KEY.power)
-    fs = FastRenderer(CAM, layout, [soft], TINY, static=(fr.full, fr.direct), light_samples=9)
+    fs = FastRenderer(CAM, layout, [soft], TINY, static=(fr.full, fr.direct), light_samples=9, indirect="none")
     vs = fs.gobo_visibility(0, frame, tex)
     penumbra = lambda x: ((x > 0.05) & (x < 0.95)).sum()
     assert penumbra(vs) > 1.5 * penumbra(vis)
@@ -109,7 +109,7 @@ def test_soft_gobo_is_soft_and_deterministic(fast):
 
 def test_gobo_threshold_agrees_with_gobo_shadow(fast):
     fr0, layout, frame, _, tex = fast
-    fr = FastRenderer(CAM, layout, [KEY], TINY, supersample=1, static=(fr0.full, fr0.direct))
+    fr = FastRenderer(CAM, layout, [KEY], TINY, supersample=1, static=(fr0.full, fr0.direct), indirect="none")
     vis = fr.gobo_visibility(0, frame, tex)
     ok = fr.direct[0].sum(axis=2) > 0
     ref = sm.gobo_shadow(fr.hits.points.reshape(-1, 3), KEY.L, frame, tex, fr_distance(frame)).reshape(ok.shape)
@@ -131,19 +131,28 @@ def test_sampling_helpers():
     assert light_points(LightSpec(position=(0, 0, 1)), 16).shape == (1, 2)
 
 
-def test_indirect_scale(fast):
-    fr0, layout, frame, _, tex = fast
-    fr = FastRenderer(CAM, layout, [KEY], TINY, static=(fr0.full, fr0.direct), indirect="scale")
+def test_indirect_bounce(fast):
+    fr0, layout, frame, (v, f), tex = fast
+    fr = FastRenderer(CAM, layout, [KEY], TINY, static=(fr0.full, fr0.direct))
+    assert fr.indirect == "bounce" and fr.bounce is not None
     fr.set_frame(frame, {"key": np.zeros_like(tex)})
     np.testing.assert_allclose(fr.render("canonical")[0], fr.full, atol=1e-6)  # no shadow: nothing changes
     fr.set_frame(frame, {"key": tex})
     plain = fr0.compose([fr0.gobo_visibility(0, frame, tex)])
-    scaled = fr.render("canonical")[0]
-    assert np.all(scaled <= plain + 1e-6) and scaled.sum() < plain.sum()
-    # every light blocked: no direct light and so no bounce light either
-    assert np.abs(fr.compose([np.zeros((48, 64))])).max() < 1e-5
+    bounced = fr.render("canonical")[0]
+    assert np.all(bounced <= plain + 1e-6) and bounced.sum() < plain.sum()  # the shadow takes bounce light too
+    # a box around the light blocks all of its light: the direct part and (most of) the bounce light
+    c = KEY.L
+    box_v = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float) * 0.3 + c
+    box_f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    clean = FastRenderer(CAM, layout, [KEY], TINY, static_samples=32)  # less noise in the bounce light
+    clean.set_frame(None, hull=(box_v, box_f))
+    dark = clean.render("hull")[0]
+    bounce_light = clean.full - clean.direct[0]
+    assert dark.sum() < 0.2 * bounce_light.sum()
     with pytest.raises(Exception):
-        FastRenderer(CAM, layout, [KEY], TINY, static=(fr0.full, fr0.direct), indirect="bogus")
+        FastRenderer(CAM, layout, [KEY], TINY, static=(fr0.full, fr0.direct), indirect="scale")
 
 
 def test_cycles_gobo_texture_follows_updates(fast):
