@@ -110,4 +110,4 @@ def render_points(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShado
     return [{"label": f"Cycles {q.name} ({q.samples} spp)", "group": "render", "score_name": name,
              "seconds_per_frame": res["cycles_preview"]["seconds"], "score": res["cycles_preview"]["psnr_linear"]},
             {"label": "fast (ray-cast shadows)", "group": "render", "score_name": name,
-             "seconds_per_frame": res["fast_ss2_scale"]["seconds"], "score": res["fast_ss2_scale"]["psnr_linear"]}]
+             "seconds_per_frame": res["fast_ss4_bounce"]["seconds"], "score": res["fast_ss4_bounce"]["psnr_linear"]}]

@@ -7,20 +7,9 @@ import pytest
 from studio.cli import main
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    from studio.canonical.checkpoint import save_checkpoint
-    from studio.canonical.model import ModelConfig, build_model
-    from studio.synth.characters import make_character
-    from studio.synth.ring import RingSpec
-    from studio.synth.sequence import SequenceSpec, write_sequence
-
-    root = tmp_path_factory.mktemp("cli")
-    write_sequence(root / "seq", make_character("CesiumMan"),
-                   SequenceSpec(frames=3, ring=RingSpec(n=2, image_size=(64, 48)), rgb_cameras=()))
-    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
-    ckpt = save_checkpoint(root / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
-    return root / "seq", ckpt
+@pytest.fixture
+def tiny(tiny_synthetic):
+    return tiny_synthetic
 
 
 def test_process_cli_writes_metrics_videos_and_report(tiny, tmp_path, monkeypatch):
