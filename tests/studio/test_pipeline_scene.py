@@ -66,7 +66,8 @@ def moved_copy(src, dst, Q, d, units="m", keep_floor=True):
 
 def _run(seq, out, checkpoint, render=True, **scene):
     return run_process(ProcessOptions(scene=SceneRequest(seq_dir=seq, **scene), out=out, checkpoint=checkpoint,
-                                      hull=HullConfig(resolution=64), render=render, preset="tiny", samples=2))
+                                      hull=HullConfig(resolution=64), render=render, preset="tiny", samples=2,
+                                      report=False))
 
 
 @pytest.fixture(scope="module")
