@@ -54,6 +54,9 @@ def check_output_dir(path, force: bool = False) -> Path:
     return path
 
 
+IN_FLIGHT: set[str] = set()  # temporary files being written now, for an exit that skips cleanups (studio.interrupts)
+
+
 @contextmanager
 def atomic_path(path, force: bool = True):
     """Yield a temporary path beside ``path``; on success rename it over ``path`` atomically.
@@ -66,6 +69,7 @@ def atomic_path(path, force: bool = True):
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp", dir=path.parent)
+        IN_FLIGHT.add(tmp)
         os.close(fd)
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual permissions
         yield Path(tmp)
@@ -76,6 +80,8 @@ def atomic_path(path, force: bool = True):
         if isinstance(e, OSError) and e.errno is not None:
             raise OSError(e.errno, e.strerror, str(path)) from None
         raise
+    finally:
+        IN_FLIGHT.discard(tmp)
 
 
 def _umask() -> int:

@@ -17,6 +17,11 @@ an interrupt between two writes leaves every file complete. Three places need mo
   by Blender's own script loader, which goes on half-initialised (dozens of tracebacks, then
   a segmentation fault); inside open3d's it becomes ``ImportError: initialization failed``.
   :func:`import_quietly` runs the import as a :func:`native_call`.
+- **Blender work between renders**: building a scene (``read_factory_settings`` registers the
+  add-ons, in Python) and setting properties (Python update callbacks) run Python inside
+  Blender, which swallows a KeyboardInterrupt raised there; the run then went on to the next
+  render. The render stage runs :func:`watched`: the watchdog ends the process at any point,
+  removing the temporary files of atomic writes under way (``calib.fileio.IN_FLIGHT``).
 - **Forked worker processes** (:mod:`studio.pipeline.parallel`): :func:`worker_signals`
   makes them ignore SIGINT (the parent gets it and ends them) and leave quietly on SIGTERM
   (what ``Pool.terminate`` sends), removing any temporary file they were writing.
@@ -36,6 +41,8 @@ import sys
 import threading
 from collections.abc import Callable
 from contextlib import contextmanager
+
+from calib.fileio import IN_FLIGHT
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -110,7 +117,7 @@ def _abort(signum: int) -> None:
             exc.detail = hook(exc) or exc.detail
         except Exception:  # noqa: BLE001 - best effort: the process ends either way
             pass
-    for path in _state["cleanup"]:
+    for path in [*_state["cleanup"], *IN_FLIGHT]:  # the EXR of the render, atomic writes under way
         try:
             os.remove(path)
         except OSError:
@@ -178,6 +185,18 @@ def native_call(*temporary_paths):
 
 
 @contextmanager
+def watched():
+    """Where the watchdog is installed, run the body as a :func:`native_call` (a signal ends the
+    process at once); elsewhere just run it. For stretches of Blender work, where any property set
+    or operator may run Python code inside Blender, which swallows a KeyboardInterrupt raised there."""
+    if _state["watchdog"] is None:
+        yield
+        return
+    with native_call():
+        yield
+
+
+@contextmanager
 def held():
     """Hold SIGINT and SIGTERM while the body runs, then raise :class:`Interrupted` for the first
     that came (so it never lands inside code that would swallow it). Main thread only; elsewhere
@@ -208,14 +227,34 @@ def import_quietly(name: str):
         return importlib.import_module(name)
 
 
+@contextmanager
+def forking():
+    """Start worker processes in the body (a ``multiprocessing`` pool). The signals are :func:`held`
+    here, and blocked, so each worker is born with them blocked until :func:`worker_signals` has set
+    its own handlers: a SIGTERM that came earlier ran the parent's handler inside the worker's
+    start-up, where Python drops the exception, and the worker outlived the run (measured: 1 run in
+    40 hung when SIGINT came while the pool started). Main thread only; elsewhere the body just runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with held():
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def worker_signals() -> None:
-    """In a forked worker process: ignore SIGINT, leave quietly on SIGTERM (module docstring)."""
+    """In a forked worker process: ignore SIGINT, leave quietly on SIGTERM (module docstring), then
+    take the signals that :func:`forking` blocked."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _leave)
     try:
         signal.set_wakeup_fd(-1)  # the parent's watchdog pipe is not this process's
     except ValueError:
         pass
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
 
 
 def _leave(signum, frame):

@@ -4,29 +4,37 @@ The per-frame stages are plain functions of a frame index and read-only state (t
 stage's plan), and most of their time is numpy, scipy and OpenCV work that holds the GIL in
 small pieces, so threads do not overlap it; processes do. The workers are *forked* after the
 state is set, so they inherit it (and the imported modules) instead of receiving it pickled, and
-start in milliseconds. They are forked before any progress bar starts its thread. Measured here
-(2 cores): OpenCV keeps working in a forked child as long as the child does not reconfigure its
-thread pool (``cv2.setNumThreads`` in a child hangs), so the workers leave it alone.
+start in milliseconds. Measured here (2 cores): OpenCV keeps working in a forked child as long as
+the child does not reconfigure its thread pool (``cv2.setNumThreads`` in a child hangs), so the
+workers leave it alone.
 
-The workers ignore SIGINT: Ctrl-C reaches the parent, which terminates them, so an interrupt
-stops the whole run at once; SIGTERM (the parent's terminate, or a kill of the whole group) makes a
-worker leave quietly, removing the temporary file it was writing (:func:`studio.interrupts.worker_signals`).
-A worker's exception comes back to the parent and is raised there.
-Results arrive in completion order with their frame; callers sort them, so the outputs do not
-depend on the order (the same function runs on the same inputs either way).
+Each worker takes every n-th frame and sends ``(frame, result)`` back through its own pipe; the
+workers share no lock and no queue. That is what makes stopping them certain: with
+``multiprocessing.Pool``, an interrupt while the pool started left, about once in 40 runs, a
+worker waiting forever on the task queue's lock and the parent joining it forever. On an error
+or an interrupt the parent sends SIGTERM (a worker leaves quietly, removing the temporary file it
+was writing: :func:`studio.interrupts.worker_signals`), then SIGKILL to any left after
+:data:`GRACE_S`. The workers ignore SIGINT: Ctrl-C reaches the parent, which stops them.
+A worker's exception comes back to the parent and is raised there. Results arrive in completion
+order with their frame; callers sort them, so the outputs do not depend on the order (the same
+function runs on the same inputs either way).
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import os
+import pickle
+import select
+import signal
+import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from calib.errors import InputError
-from studio.interrupts import worker_signals
+from studio.interrupts import forking, worker_signals
 
 _STATE: dict[str, Any] = {}  # what the forked workers inherit: the function and its shared arguments
+GRACE_S = 0.5  # how long stopped workers get to leave on SIGTERM before SIGKILL
 
 
 def cpu_workers(n_items: int, workers: int = 0) -> int:
@@ -39,10 +47,6 @@ def cpu_workers(n_items: int, workers: int = 0) -> int:
     return max(1, min(workers, n_items))
 
 
-def _call(item):
-    return item, _STATE["fn"](item, *_STATE["args"])
-
-
 def map_frames(fn: Callable, items: Iterable[int], args: tuple = (), workers: int = 0) -> Iterator[tuple[int, Any]]:
     """Yield ``(item, fn(item, *args))`` for every item, in completion order.
 
@@ -52,18 +56,117 @@ def map_frames(fn: Callable, items: Iterable[int], args: tuple = (), workers: in
     """
     items = list(items)
     n = cpu_workers(len(items), workers)
-    if n == 1 or "fork" not in multiprocessing.get_all_start_methods():
+    if n == 1 or not hasattr(os, "fork"):
         for item in items:
             yield item, fn(item, *args)
         return
     _STATE.update(fn=fn, args=args)
-    pool = multiprocessing.get_context("fork").Pool(n, initializer=worker_signals)
+    procs: dict[int, int] = {}  # pid -> the read end of its pipe
     try:
-        yield from pool.imap_unordered(_call, items)
-        pool.close()
+        with forking():  # an interrupt acts once the workers exist, never inside a worker's start-up
+            for k in range(n):
+                pid, fd = _start(items[k::n])
+                procs[pid] = fd
+        yield from _results(procs, len(items))
     except BaseException:
-        pool.terminate()  # an error or Ctrl-C: stop the other frames now
+        _stop(procs)  # an error or Ctrl-C: stop the other frames now
         raise
     finally:
-        pool.join()
+        _reap(procs)
         _STATE.clear()
+
+
+def _start(chunk: list[int]) -> tuple[int, int]:
+    """Fork a worker for ``chunk``; (its pid, the parent's end of its pipe)."""
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        _work(chunk, w)  # never returns
+    os.close(w)
+    return pid, r
+
+
+def _work(chunk: list[int], fd: int) -> None:
+    """The worker: each item's ``(item, (ok, result or exception))`` down the pipe, then exit."""
+    code = 0
+    try:
+        worker_signals()
+        for item in chunk:
+            try:
+                got = (True, _STATE["fn"](item, *_STATE["args"]))
+            except Exception as e:  # noqa: BLE001 - it is raised again in the parent
+                got = (False, e)
+            try:
+                data = pickle.dumps((item, got))
+            except Exception as e:  # noqa: BLE001 - an unpicklable result or exception
+                data = pickle.dumps((item, (False, RuntimeError(f"frame {item}: {e!r}"))))
+            _send(fd, len(data).to_bytes(8, "little") + data)
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else 1
+    except BaseException:  # noqa: BLE001 - a worker never unwinds into the parent's code
+        code = 1
+    os._exit(code)
+
+
+def _send(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _results(procs: dict[int, int], n_items: int) -> Iterator[tuple[int, Any]]:
+    """``(item, result)`` as the workers send them (8-byte length, then the pickle); a worker's
+    exception is raised here."""
+    buffers = {fd: bytearray() for fd in procs.values()}
+    got = 0
+    while buffers:
+        ready, _, _ = select.select(list(buffers), [], [])
+        for fd in ready:
+            chunk = os.read(fd, 1 << 20)
+            if not chunk:  # the worker is done (or gone)
+                del buffers[fd]
+                continue
+            buf = buffers[fd]
+            buf += chunk
+            while len(buf) >= 8 and len(buf) >= 8 + (size := int.from_bytes(buf[:8], "little")):
+                item, (ok, value) = pickle.loads(bytes(buf[8:8 + size]))
+                del buf[:8 + size]
+                if not ok:
+                    raise value
+                got += 1
+                yield item, value
+    if got != n_items:
+        raise RuntimeError(f"a worker process ended early ({got} of {n_items} frames came back)")
+
+
+def _stop(procs: dict[int, int]) -> None:
+    """SIGTERM every worker still running; SIGKILL those still there after :data:`GRACE_S`."""
+    alive = set(_signal(procs, signal.SIGTERM))
+    deadline = time.monotonic() + GRACE_S
+    while alive and time.monotonic() < deadline:
+        alive = {pid for pid in alive if os.waitpid(pid, os.WNOHANG) == (0, 0)}
+        time.sleep(0.005)
+    for pid in alive:
+        _signal({pid: None}, signal.SIGKILL)
+
+
+def _signal(procs, signum: int) -> list[int]:
+    sent = []
+    for pid in procs:
+        try:
+            os.kill(pid, signum)
+            sent.append(pid)
+        except ProcessLookupError:
+            pass
+    return sent
+
+
+def _reap(procs: dict[int, int]) -> None:
+    """Close the pipes and wait for every worker (after a normal end they have exited)."""
+    for pid, fd in procs.items():
+        os.close(fd)
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass

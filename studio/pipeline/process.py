@@ -33,6 +33,7 @@ from calib.fileio import write_json_atomic, write_text_atomic
 from reports.metrics import defined_mean
 from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
 from studio.console import info, warn
+from studio.interrupts import watched
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.hull_stage import HullConfig, HullFrame, run_hull_stage
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
@@ -156,7 +157,8 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
         run_render_stage(scene, render_cfg, shadows, out / "render", on_frame=side)
         timer.lap("render")
         if opts.sweep:
-            summary["sweep"] = summary.get("sweep", []) + render_points(scene, render_cfg, shadows)
+            with watched():  # Cycles and Blender again: an interrupt ends the run at once (studio.interrupts)
+                summary["sweep"] = summary.get("sweep", []) + render_points(scene, render_cfg, shadows)
             timer.lap("sweep_render")
         _write_scores(out, summary, timer, len(scene.frames))
     if opts.report:

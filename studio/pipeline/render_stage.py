@@ -23,7 +23,7 @@ from calib.fileio import write_image_atomic, write_json_atomic
 from calib.virtual import CanonicalFrame
 from reports.metrics import defined_mean, iou
 from studio.console import info, progress
-from studio.interrupts import import_quietly
+from studio.interrupts import import_quietly, watched
 from studio.pipeline.scene import Scene
 from studio.render import shadow_masks as sm
 from studio.render.blender_camera import blender_intrinsics, distort_render
@@ -124,6 +124,13 @@ def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameSh
         raise InputError(f"render: no frame to render in {scene.seq.root}")
     for name in ("bpy", "open3d") if cfg.masks or cfg.mode == "fast" else ("bpy",):
         import_quietly(name)  # 1-2 s each; an interrupt inside either breaks it (studio.interrupts)
+    with watched():  # Blender swallows a KeyboardInterrupt raised inside it (studio.interrupts)
+        return _render_frames(scene, cfg, shadows, frames, out, on_frame)
+
+
+def _render_frames(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShadows], frames: list[int],
+                   out: Path, on_frame) -> dict:
+    """The body of :func:`run_render_stage`: build the renderer, render and write every frame."""
     t0 = time.perf_counter()
     ss = build_shadow_scene(scene, cfg, shadows[frames[0]], cfg.mode)
     camera, layout = cfg.quality.render_camera(scene.seq.rig[scene.mono]), ss.layout

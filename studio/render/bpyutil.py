@@ -11,6 +11,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from studio.interrupts import native_call
+
 
 def new_scene(name: str = "studio"):
     """Reset Blender to an empty factory state and return its one scene, renamed ``name``.
@@ -19,7 +21,8 @@ def new_scene(name: str = "studio"):
     """
     import bpy
 
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    with native_call():  # it registers the add-ons, in Python: an interrupt there is lost (studio.interrupts)
+        bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     scene.name = name
     world = bpy.data.worlds.new("world")

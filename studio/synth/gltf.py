@@ -31,7 +31,7 @@ import numpy as np
 from calib.errors import InputError
 from calib.similarity import height_hint
 from studio.console import warn
-from studio.interrupts import import_quietly
+from studio.interrupts import import_quietly, native_call
 from studio.render.bpyutil import quiet_stdout
 
 GLTF_DIR = Path(__file__).resolve().parents[1] / "assets" / "gltf"
@@ -91,8 +91,9 @@ def _import_into_new_scene(path: Path, scene_name: str):
     with bpy.context.temp_override(scene=scene, view_layer=view_layer, collection=scene.collection), \
             quiet_stdout():
         try:
-            result = bpy.ops.import_scene.gltf(filepath=str(path), disable_bone_shape=True,
-                                               import_select_created_objects=False)
+            with native_call():  # the importer is Python run by Blender, which swallows an interrupt
+                result = bpy.ops.import_scene.gltf(filepath=str(path), disable_bone_shape=True,
+                                                   import_select_created_objects=False)
         except RuntimeError as e:
             raise InputError(f"{path}: bpy's glTF importer failed ({str(e).splitlines()[0]})") from None
     if "FINISHED" not in result:
