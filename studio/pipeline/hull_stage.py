@@ -46,6 +46,9 @@ class HullConfig:
         sample: voxel test, "center" or "corners" (:mod:`recon.carve`).
         smooth: Taubin iterations; subvoxel: sub-voxel surface (:mod:`recon.surface`).
         decimate: decimate meshes to the triangle budget the outputs need.
+        decimation_slack: decimate only meshes over this many times their budget (2: the
+            decimation would cost more than the extra triangles; 1 where the fast renderer's
+            ray caster uses them, whose BVH costs about 0.7 us a triangle per frame).
     """
 
     resolution: int = 128
@@ -56,6 +59,7 @@ class HullConfig:
     smooth: int = 10
     subvoxel: bool = True
     decimate: bool = True
+    decimation_slack: float = DECIMATION_SLACK
 
     def options(self) -> HullOptions:
         return HullOptions(self.resolution or 128, 0.0, self.outside, self.sample, self.smooth, 0, self.subvoxel)
@@ -154,7 +158,7 @@ def finish_frame(scene: Scene, plan: HullPlan, f: int, r, t0: float) -> HullFram
     cams, cfg = scene.hull_cams(), plan.config
     t1 = time.perf_counter()
     budget = plan.resolution.triangle_budget(r.mesh.area())
-    mesh = decimate(r.mesh, budget, DECIMATION_SLACK) if cfg.decimate else r.mesh
+    mesh = decimate(r.mesh, budget, cfg.decimation_slack) if cfg.decimate else r.mesh
     mesh = Mesh(mesh.vertices.astype(np.float32).astype(float), mesh.faces)  # exactly the PLY's vertices
     frame = CanonicalFrame(r.g, r.h, n=cfg.texture_size, pad=cfg.pad, up=scene.up)
     t2 = time.perf_counter()

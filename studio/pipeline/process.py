@@ -24,7 +24,7 @@ internal world, the floor and how it was found, the lights and the cameras.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -133,6 +133,8 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
          f"canonical texture {n}x{n}")
     timer.lap("scene")
     hull_cfg = HullConfig(**{**vars(opts.hull), "texture_size": n})
+    if opts.render and opts.render_mode == "fast":  # the fast renderer's ray caster pays per triangle
+        hull_cfg = replace(hull_cfg, decimation_slack=1.0)
     hulls = run_hull_stage(scene, hull_cfg, out / "recon", opts.workers).frames
     timer.lap("recon")
     preds = run_cnn_stage(scene, predictor, out / "cnn") if predictor else {}
