@@ -167,7 +167,7 @@ STAGES = {  # stage -> (command, its extra arguments, how to know the stage has 
     "carving (SIGINT)": ("recon", ["--resolution", "256"], ("line", r"visual hulls: \d worker"), signal.SIGINT),
     "carving (SIGTERM)": ("recon", ["--resolution", "256"], ("line", r"visual hulls: \d worker"), signal.SIGTERM),
     "cnn": ("process", ["--resolution", "32"], ("line", r"hull\(s\) \(carving"), signal.SIGINT),
-    "bpy import": ("render", ["--preset", "tiny", "--no-masks"], ("library", "bpy"), signal.SIGTERM),
+    "bpy import": ("render", ["--preset", "tiny", "--no-masks"], ("library", "bpy"), signal.SIGINT),
     "open3d import": ("render", ["--preset", "tiny"], ("library", "open3d"), signal.SIGINT),
     "cycles render": ("render", ["--preset", "preview", "--samples", "64", "--no-masks"],
                       ("line", r"render \(cycles\)"), signal.SIGINT),
