@@ -8,6 +8,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import shutil
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -82,6 +83,20 @@ def atomic_path(path, force: bool = True):
         raise
     finally:
         IN_FLIGHT.discard(tmp)
+
+
+def replace_folder(new, out) -> Path:
+    """Move the finished folder ``new`` to ``out``, replacing an earlier ``out``: two renames (the
+    earlier one aside, then the new one in), so ``out`` is never half one run and half another."""
+    new, out = Path(new), Path(out)
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, old / out.name)
+        os.replace(new, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(new, out)
+    return out
 
 
 def _umask() -> int:

@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from calib.errors import InputError, OutputError
-from calib.fileio import check_output_dir, os_error_reason, read_json, write_json_atomic
+from calib.fileio import check_output_dir, os_error_reason, read_json, replace_folder, write_json_atomic
 from studio import interrupts
 
 MARKER = "INCOMPLETE.json"
@@ -140,9 +140,5 @@ class RunFolder:
     def _finish(self) -> None:
         """Remove the marker; with a staging folder, swap it in for the earlier output."""
         (self.work / MARKER).unlink()
-        if self.work == self.out:
-            return
-        old = self.out.with_name(f".{self.out.name}.old-{os.getpid()}")
-        os.rename(self.out, old)
-        os.rename(self.work, self.out)
-        shutil.rmtree(old, ignore_errors=True)
+        if self.work != self.out:
+            replace_folder(self.work, self.out)

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from calib.errors import InputError
-from calib.fileio import check_writable, write_image_atomic, write_json_atomic
+from calib.fileio import check_writable, replace_folder, write_image_atomic, write_json_atomic
 from calib.io import Rig, save_calib
 from calib.plane import Plane
 from recon.mesh import Mesh, write_ply
@@ -87,17 +87,6 @@ def prepare_output(out: Path, force: bool) -> Path:
     return tmp
 
 
-def _publish(tmp: Path, out: Path) -> None:
-    """Move the finished sequence ``tmp`` to ``out``, replacing an old sequence there."""
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.replace(out, old / out.name)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, out)
-
-
 def framing_points(character, frames: int) -> np.ndarray:
     """(P, 3) world: the character's vertices over (up to FRAMING_FRAMES of) the sequence's frames."""
     idx = np.unique(np.linspace(0, frames - 1, min(frames, FRAMING_FRAMES)).round().astype(int))
@@ -130,7 +119,7 @@ def write_sequence(out, character, spec: SequenceSpec = SequenceSpec(), force: b
     tmp = prepare_output(out, force)
     try:
         summary = _write_all(tmp, character, spec)
-        _publish(tmp, out)
+        replace_folder(tmp, out)  # the finished sequence replaces an old one there
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
