@@ -84,6 +84,33 @@ def _mask(camera: str, frame: int, value: int):
     return edit
 
 
+def _write(relative: str, data: bytes):
+    def edit(seq):
+        (seq / relative).write_bytes(data)
+    return edit
+
+
+def _remove(relative: str):
+    return lambda seq: (seq / relative).unlink()
+
+
+def _truncated_calib(seq):
+    (seq / "calib.json").write_text((seq / "calib.json").read_text()[:200])
+
+
+def _nan_in_k(seq):
+    _edit_calib(seq, lambda d: d["cameras"]["cam00"]["K"][0].__setitem__(0, float("nan")))
+
+
+def _reflected_rotation(seq):
+    _edit_calib(seq, lambda d: d["cameras"]["cam01"].__setitem__(
+        "R", (np.diag([1.0, 1.0, -1.0]) @ np.array(d["cameras"]["cam01"]["R"])).tolist()))
+
+
+def _small_mask(seq):
+    cv2.imwrite(str(seq / "cam02" / "masks" / "000000.png"), np.zeros((10, 12), np.uint8))
+
+
 def _cameras_that_cut_the_head(seq):
     """8 close cameras with a narrow view: every one sees only part of the hull."""
     shutil.rmtree(seq)
@@ -116,6 +143,24 @@ ROWS = [
      ["error:", "camera 'cam01'", "not orthonormal", "tolerance 1e-05", "6 decimals"]),
     ("8 cameras that each see part of the hull outside", _cameras_that_cut_the_head, ["--frames", "0"], 0,
      ["warning:", "part of the hull lies outside the image of 8 camera(s)", "worst:", "outside_fraction"]),
+    # the cases that worked before issue 13, kept in the table
+    ("corrupt mask", _write("cam01/masks/000000.png", b"\x89PNG garbage"), [], 1,
+     ["error:", "cam01/masks/000000.png", "corrupt or not a PNG file"]),
+    ("missing mask frame", _remove("cam01/masks/000001.png"), [], 1,
+     ["error:", "camera 'cam01' is missing frame 000001", "1 of 2 mask frames missing"]),
+    ("wrong-size mask", _small_mask, [], 1,
+     ["error:", "cam02/masks/000000.png", "frame is 12x10 but camera 'cam02' is 64x48"]),
+    ("empty mask in a hull camera", _mask("cam02", 0, 0), [], 0,
+     ["warning:", "1 frame(s) skipped, no hull", "the mask is empty in camera(s) cam02"]),
+    ("truncated calib.json", _truncated_calib, [], 1, ["error:", "calib.json: not valid JSON", "char 200"]),
+    ("NaN in K", _nan_in_k, [], 1, ["error:", "camera 'cam00' field 'K' contains NaN or infinity", "calib.json"]),
+    ("reflected R", _reflected_rotation, [], 1, ["error:", "camera 'cam01': R has det -1", "a reflection"]),
+    ("unknown camera", None, ["--camera", "cam99"], 1,
+     ["error:", "camera 'cam99' is not in the sequence", "it has cam00, cam01, cam02, cam03"]),
+    ("bad checkpoint", _write("bad.pt", b"not a checkpoint"), ["--checkpoint", "{seq}/bad.pt"], 1,
+     ["error:", "bad.pt: not a readable checkpoint", "UnpicklingError"]),
+    ("existing output without --force", None, ["--no-force"], 1,
+     ["error:", "already exists (use --force to overwrite)", "out"]),
 ]
 
 
@@ -147,14 +192,14 @@ def test_bad_input_table(base, tmp_path, capsys, row):
         edit(seq)
     before = _digest(out)
     capsys.readouterr()
-    assert main(_args(seq, out, ckpt, *extra)) == rc
+    assert main(_args(seq, out, ckpt, *(a.format(seq=seq) for a in extra))) == rc
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if words[1] in line]
     assert len(lines) == 1, err  # said once, on one line
     for w in words:
         assert w in lines[0], (w, lines[0])
     assert "Traceback" not in err and "UserWarning" not in err
-    if "plausible" not in words[2]:  # no false alarm about the height (cameras that cut the subject)
+    if not any("plausible" in w for w in words):  # no false alarm about the height (cameras that cut the subject)
         assert "outside the plausible" not in err, err
     if rc:
         assert err.strip().splitlines()[-1] == lines[0] and _digest(out) == before  # nothing lost
