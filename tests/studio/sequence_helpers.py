@@ -10,6 +10,7 @@ import numpy as np
 
 from calib.camera import Camera
 from calib.io import Rig, save_calib
+from calib.plane import Plane
 
 SIZE = (32, 24)
 CAMS = ("cam00", "cam01", "cam02")
@@ -95,3 +96,20 @@ class WarnRecorder:
 
     def __call__(self, message: str) -> None:
         self.messages.append(message)
+
+
+def write_mask_sequence(root: Path, cams: list[Camera], meshes, floor: bool = True, blank=()) -> Path:
+    """calib.json of ``cams`` (floor z = 0 unless ``floor`` is False) and, per camera and frame f, the
+    silhouette of ``meshes[f]`` ((V, 3) world vertices, (F, 3) faces) as its mask; the masks of the
+    (camera name, frame) pairs in ``blank`` are all black."""
+    from recon.raster import rasterize_silhouette
+
+    save_calib(Rig({c.name: c for c in cams}, Plane.floor() if floor else None), root / "calib.json", force=True)
+    for f, (v, faces) in enumerate(meshes):
+        for c in cams:
+            m = rasterize_silhouette(v, faces, c).astype(np.uint8) * 255
+            if (c.name, f) in blank:
+                m[:] = 0
+            (root / c.name / "masks").mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(root / c.name / "masks" / f"{f:06d}.png"), m)
+    return root

@@ -19,26 +19,17 @@ import cv2
 import numpy as np
 import pytest
 
-from calib.io import Rig, save_calib
-from calib.plane import Plane
 from recon.mesh import read_ply
-from recon.raster import rasterize_silhouette
 from studio.cli import main
 from tests.recon.shapes import capsule_person, ring_cameras
+from tests.studio.sequence_helpers import write_mask_sequence
 
 SIZE = (64, 48)
 
 
 def capsule_sequence(root: Path, cams) -> Path:
     """calib.json (floor z = 0) and 2 frames of masks of a capsule person for ``cams``."""
-    save_calib(Rig({c.name: c for c in cams}, Plane.floor()), root / "calib.json", force=True)
-    for f in range(2):
-        v, faces = capsule_person(g=(0.05 * f, 0.0))
-        for c in cams:
-            (root / c.name / "masks").mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(root / c.name / "masks" / f"{f:06d}.png"),
-                        rasterize_silhouette(v, faces, c).astype(np.uint8) * 255)
-    return root
+    return write_mask_sequence(root, cams, [capsule_person(g=(0.05 * f, 0.0)) for f in range(2)])
 
 
 @pytest.fixture(scope="module")

@@ -25,15 +25,12 @@ import time
 from pathlib import Path
 
 import cv2
-import numpy as np
 import pytest
 
-from calib.io import Rig, save_calib
-from calib.plane import Plane
 from recon.mesh import Mesh, read_ply, write_ply
-from recon.raster import rasterize_silhouette
 from studio.pipeline.run_folder import MARKER
 from tests.recon.shapes import capsule_person, ring_cameras
+from tests.studio.sequence_helpers import write_mask_sequence
 
 STOP_S = 2.0
 pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="signals and /proc as on Linux")
@@ -46,15 +43,10 @@ def tiny(tmp_path_factory):
     from studio.canonical.model import ModelConfig, build_model
 
     root = tmp_path_factory.mktemp("interrupts")
-    cams = ring_cameras(3, image_size=(96, 72))
-    save_calib(Rig({c.name: c for c in cams}, Plane.floor()), root / "seq" / "calib.json")
-    for f in range(4):
-        v, faces = capsule_person(g=(0.1 * f, 0.0), arm_raise=0.3 + 0.2 * f)
+    meshes = [capsule_person(g=(0.1 * f, 0.0), arm_raise=0.3 + 0.2 * f) for f in range(4)]
+    write_mask_sequence(root / "seq", ring_cameras(3, image_size=(96, 72)), meshes)
+    for f, (v, faces) in enumerate(meshes):
         write_ply(root / "hulls" / f"{f:06d}.ply", Mesh(v, faces))
-        for c in cams:
-            (root / "seq" / c.name / "masks").mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(root / "seq" / c.name / "masks" / f"{f:06d}.png"),
-                        rasterize_silhouette(v, faces, c).astype(np.uint8) * 255)
     cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
     ckpt = save_checkpoint(root / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
     return root / "seq", root / "hulls", ckpt

@@ -2,18 +2,15 @@
 
 import json
 
-import cv2
 import numpy as np
 import pytest
 
 from calib.errors import InputError
-from calib.io import Rig, save_calib
-from calib.plane import Plane
-from recon.raster import rasterize_silhouette
 from studio.pipeline.hull_stage import HullConfig, run_hull_stage
 from studio.pipeline.parallel import cpu_workers, map_frames
 from studio.pipeline.scene import SceneRequest, build_scene
 from tests.recon.shapes import capsule_person, ring_cameras
+from tests.studio.sequence_helpers import write_mask_sequence
 
 
 def test_map_frames_runs_an_unpicklable_function_in_workers():
@@ -43,16 +40,8 @@ def test_cpu_workers_never_exceeds_the_frames():
 
 def _sequence(root, n_frames=4, blank=("cam02", 2)):
     cams = ring_cameras(6, jitter=0.4, image_size=(96, 72))
-    save_calib(Rig({c.name: c for c in cams}, Plane.floor()), root / "calib.json")
-    for f in range(n_frames):
-        v, faces = capsule_person(g=(0.05 * f, 0.0))
-        for c in cams:
-            m = rasterize_silhouette(v, faces, c).astype(np.uint8) * 255
-            if (c.name, f) == blank:
-                m[:] = 0
-            (root / c.name / "masks").mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(root / c.name / "masks" / f"{f:06d}.png"), m)
-    return root
+    return write_mask_sequence(root, cams, [capsule_person(g=(0.05 * f, 0.0)) for f in range(n_frames)],
+                               blank=[blank])
 
 
 def _files(out):

@@ -20,22 +20,12 @@ def test_an_iou_over_nothing_is_null_and_left_out_of_the_means(tmp_path):
 
 def _order_scene(root):
     """A 3-camera ring at 64x48 around a capsule person, with the floor in calib.json: the built Scene."""
-    import cv2
-
-    from calib.io import Rig, save_calib
-    from calib.plane import Plane
-    from recon.raster import rasterize_silhouette
     from studio.pipeline.scene import SceneRequest, build_scene
     from tests.recon.shapes import capsule_person, ring_cameras
+    from tests.studio.sequence_helpers import write_mask_sequence
 
-    cams = ring_cameras(3, image_size=(64, 48))
-    save_calib(Rig({c.name: c for c in cams}, Plane.floor()), root / "calib.json")
-    for f in range(2):
-        v, faces = capsule_person(g=(0.4 * f, 0.0))
-        for c in cams:
-            (root / c.name / "masks").mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(root / c.name / "masks" / f"{f:06d}.png"),
-                        rasterize_silhouette(v, faces, c).astype(np.uint8) * 255)
+    meshes = [capsule_person(g=(0.4 * f, 0.0)) for f in range(2)]
+    write_mask_sequence(root, ring_cameras(3, image_size=(64, 48)), meshes)
     return build_scene(SceneRequest(seq_dir=root))
 
 

@@ -6,25 +6,15 @@ import cv2
 import numpy as np
 import pytest
 
-from calib.io import Rig, save_calib
-from calib.plane import Plane
-from recon.raster import rasterize_silhouette
 from tests.recon.shapes import capsule_person, ring_cameras
+from tests.studio.sequence_helpers import write_mask_sequence
 from studio.cli import main
 
 
 def make_seq(root, floor=True, n_frames=2, blank=None):
     cams = ring_cameras(6, jitter=0.4, image_size=(160, 120))
-    save_calib(Rig({c.name: c for c in cams}, Plane.floor() if floor else None), root / "calib.json")
-    for f in range(n_frames):
-        v, faces = capsule_person(g=(0.05 * f, 0.0))
-        for c in cams:
-            m = rasterize_silhouette(v, faces, c).astype(np.uint8) * 255
-            if blank == (c.name, f):
-                m[:] = 0
-            (root / c.name / "masks").mkdir(parents=True, exist_ok=True)
-            cv2.imwrite(str(root / c.name / "masks" / f"{f:06d}.png"), m)
-    return root
+    meshes = [capsule_person(g=(0.05 * f, 0.0)) for f in range(n_frames)]
+    return write_mask_sequence(root, cams, meshes, floor, [blank] if blank else ())
 
 
 def test_recon_writes_meshes_subject_and_shadows(tmp_path):
