@@ -232,37 +232,30 @@ class FastRenderer:
 
     def _light_rays(self, k: int, spec: LightSpec, subs, lit_px, occ_scene) -> "_LightRays":
         """Light ``k``'s shadow rays from the receiver points of the sub-pixel hits ``subs`` to its samples."""
-        import open3d as o3d
-
-        disc = light_points(spec, self.light_samples, self.seed + k)
-        pix, org, tgt, wt = [], [], [], []
+        pix, org, tgt, nrm = [], [], [], []
         for hit in subs:
             idx = np.flatnonzero(hit.valid.ravel() & lit_px)
             p = hit.points.reshape(-1, 3)[idx]
-            nrm = hit.normals.reshape(-1, 3)[idx]
-            if spec.radius > 0 and len(disc) > 1:
-                axis = np.broadcast_to(self._area_axis(spec), p.shape) if spec.kind == "area" else spec.L - p
-                a, b = _basis(axis)
-                targets = [spec.L + s[0] * a + s[1] * b for s in disc * spec.radius]
-            else:
-                targets = [np.broadcast_to(spec.L, p.shape)]
-            for t in targets:
+            n = hit.normals.reshape(-1, 3)[idx]
+            for t in self._disc_targets(k, spec, p):
                 pix.append(idx)
                 org.append(p)
                 tgt.append(t)
-                wt.append(nrm)
-        pix, org, tgt, nrm = (np.concatenate(x) for x in (pix, org, tgt, wt))
-        d = tgt - org
-        r2 = np.sum(d * d, axis=1)
-        cos = np.sum(nrm * d, axis=1) / np.sqrt(r2)
-        weight = np.where(cos > 0, cos / r2, 0.0)
-        org = org + EPS * nrm
-        # the receivers' own shadows (the bunny's, the walls'): no subject can change those rays
-        rays = np.c_[org, tgt - org].astype(np.float32)
-        own = occ_scene.test_occlusions(o3d.core.Tensor(rays), tnear=0.0, tfar=1.0 - 1e-4).numpy()
-        weight[own.astype(bool)] = 0.0
+                nrm.append(n)
+        pix, org, tgt, nrm = (np.concatenate(x) for x in (pix, org, tgt, nrm))
+        org, weight = unshadowed_weights(org, nrm, tgt, occ_scene)
         w, h = self.camera.image_size
         return _LightRays(pix, org, tgt, weight, lit_px, (h, w))
+
+    def _disc_targets(self, k: int, spec: LightSpec, points) -> list[np.ndarray]:
+        """Light ``k``'s sample points as seen from each of ``points`` (N, 3) world: one (N, 3) array per
+        stratified point on its disc (:func:`light_points`; the centre alone for a point light)."""
+        disc = light_points(spec, self.light_samples, self.seed + k)
+        if spec.radius <= 0 or len(disc) <= 1:
+            return [np.broadcast_to(spec.L, points.shape)]
+        axis = np.broadcast_to(self._area_axis(spec), points.shape) if spec.kind == "area" else spec.L - points
+        a, b = _basis(axis)
+        return [spec.L + s[0] * a + s[1] * b for s in disc * spec.radius]
 
     def _pixel_visibility(self, k: int, ray_vis) -> np.ndarray:
         """(H, W) visibility of light ``k``: from the pixel centres' rays, and from all ``supersample`` x
@@ -288,54 +281,36 @@ class FastRenderer:
     def _build_bounce(self, recvs, occ_scene) -> None:
         """The static form factors, and per light the patches' shadow rays and unshadowed direct light
         (in the direct render's units: ``c_k`` fitted to it, module doc of :mod:`studio.render.bounce`)."""
-        import open3d as o3d
-
         # the patches are densest around the subject (the floor centre is its root on the first frame)
         self.bounce = BounceTransfer(self.hits, recvs, occ_scene, self.lights[0].L, seed=self.seed,
                                      center=[*self.layout.floor_center, 0.5])
         b = self.bounce
-        org = b.points + EPS * b.normals
         rays_per_pixel = self.supersample ** 2
         for k, spec in enumerate(self.lights):
-            disc = light_points(spec, self.light_samples, self.seed + k)
-            axis = np.broadcast_to(self._area_axis(spec), org.shape) if spec.kind == "area" else spec.L - org
-            a, c = _basis(axis)
-            tgt = np.concatenate([spec.L + s[0] * spec.radius * a + s[1] * spec.radius * c for s in disc])
-            o = np.tile(org, (len(disc), 1))
-            d = tgt - o
-            r2 = np.sum(d * d, axis=1)
-            weight = np.maximum(np.sum(np.tile(b.normals, (len(disc), 1)) * d, axis=1) / np.sqrt(r2), 0) / r2
-            own = occ_scene.test_occlusions(o3d.core.Tensor(np.c_[o, d].astype(np.float32)), tnear=0.0,
-                                            tfar=1.0 - 1e-4).numpy().astype(bool)
-            weight[own] = 0.0
-            idx = np.tile(np.arange(len(org)), len(disc))
-            lit = np.bincount(idx, weight, minlength=len(org)) > 0
-            pr = _LightRays(idx, o, tgt, weight, lit, (len(org),))
+            targets = self._disc_targets(k, spec, b.points)
+            tgt = np.concatenate(targets)
+            o, weight = unshadowed_weights(np.tile(b.points, (len(targets), 1)),
+                                           np.tile(b.normals, (len(targets), 1)), tgt, occ_scene)
+            idx = np.tile(np.arange(len(b.points)), len(targets))
+            lit = np.bincount(idx, weight, minlength=len(b.points)) > 0
+            pr = _LightRays(idx, o, tgt, weight, lit, (len(b.points),))
             self._patch_rays.append(pr)
-            per_px = self._rays[k].norm / (rays_per_pixel * len(disc))
+            per_px = self._rays[k].norm / (rays_per_pixel * len(targets))
             albedo = b.pixel_albedo.reshape(-1, 3)
             direct = self.direct[k].reshape(-1, 3)
             use = per_px > 0
             scale = float(np.sum(direct[use] * albedo[use] * per_px[use, None])
                           / max(np.sum((albedo[use] * per_px[use, None]) ** 2), 1e-20))
-            self._patch_d0.append(scale * pr.norm / len(disc))
+            self._patch_d0.append(scale * pr.norm / len(targets))
             self._gather_rays.append(self._gather_light_rays(spec, scale, occ_scene))
 
     def _gather_light_rays(self, spec: LightSpec, scale: float, occ_scene) -> "_LightRays":
         """Shadow rays from the first bounce's gather hits to the light's centre, weighted by their
         unshadowed direct light per albedo (``scale cos / r^2``, the receivers' own shadows removed)."""
-        import open3d as o3d
-
         b = self.bounce
-        org = b.gather_y + EPS * b.gather_ny
-        d = spec.L - org
-        r2 = np.sum(d * d, axis=1)
-        weight = scale * np.maximum(np.sum(b.gather_ny * d, axis=1) / np.sqrt(r2), 0) / r2 / b.gather_k
-        own = occ_scene.test_occlusions(o3d.core.Tensor(np.c_[org, d].astype(np.float32)), tnear=0.0,
-                                        tfar=1.0 - 1e-4).numpy().astype(bool)
-        weight[own] = 0.0
-        return _LightRays(np.arange(len(org)), org, np.broadcast_to(spec.L, org.shape), weight, weight > 0,
-                          (len(org),))
+        target = np.broadcast_to(spec.L, b.gather_y.shape)
+        org, weight = unshadowed_weights(b.gather_y, b.gather_ny, target, occ_scene)
+        return _LightRays(np.arange(len(org)), org, target, scale * weight / b.gather_k, weight > 0, (len(org),))
 
     def _area_axis(self, spec: LightSpec) -> np.ndarray:
         """An area light's disc normal: toward the floor centre (the static scene's target)."""
@@ -471,6 +446,24 @@ def gobo_ray_visibility(lr: _LightRays, L, cam: Camera, distance: float, tex, id
     near = (uv[:, 0] > c0) & (uv[:, 0] < c1) & (uv[:, 1] > r0) & (uv[:, 1] < r1)
     vis[cand[hit[near]]] = 1.0 - np.clip(bilinear(tex, uv[near]), 0.0, 1.0)
     return vis
+
+
+def unshadowed_weights(points, normals, targets, occluders) -> tuple[np.ndarray, np.ndarray]:
+    """Shadow rays from receiver ``points`` (N, 3) world (unit ``normals`` (N, 3)) to light ``targets``
+    (N, 3): (their origins, lifted ``EPS`` off the surface, and their weights, the unoccluded irradiance
+    ``cos / r^2``, zero facing away or where the receivers (``occluders``, an open3d RaycastingScene)
+    shadow themselves: no subject can change those rays)."""
+    import open3d as o3d
+
+    d = targets - points
+    r2 = np.sum(d * d, axis=1)
+    cos = np.sum(normals * d, axis=1) / np.sqrt(r2)
+    weight = np.where(cos > 0, cos / r2, 0.0)
+    org = points + EPS * normals
+    rays = np.c_[org, targets - org].astype(np.float32)
+    own = occluders.test_occlusions(o3d.core.Tensor(rays), tnear=0.0, tfar=1.0 - 1e-4).numpy()
+    weight[own.astype(bool)] = 0.0
+    return org, weight
 
 
 def segments_meet_box(lr: _LightRays, lo, hi, idx=None) -> np.ndarray:
