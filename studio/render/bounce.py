@@ -105,11 +105,17 @@ def cosine_directions(normals, k: int, rng) -> np.ndarray:
     x, y = r * np.cos(phi), r * np.sin(phi)
     z = np.sqrt(np.maximum(0.0, 1 - x * x - y * y))
     n = np.asarray(normals, float)
-    helper = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    e1 = np.cross(n, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(n, e1)
+    e1, e2 = perpendicular_basis(n)
     return x[..., None] * e1[:, None] + y[..., None] * e2[:, None] + z[..., None] * n[:, None]
+
+
+def perpendicular_basis(normal) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3), (N, 3): two unit vectors perpendicular to each of ``normal`` (N, 3) and to each other."""
+    n = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
+    helper = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    a = np.cross(n, helper)
+    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    return a, np.cross(n, a)
 
 
 def facing(normals, points, toward) -> np.ndarray:

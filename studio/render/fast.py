@@ -39,7 +39,7 @@ import numpy as np
 from calib.camera import Camera
 from calib.errors import InputError
 from calib.virtual import CanonicalFrame
-from studio.render.bounce import BounceTransfer
+from studio.render.bounce import BounceTransfer, perpendicular_basis
 from studio.render.gobo import gobo_distance as default_gobo_distance
 from studio.render.layout import Layout, receivers
 from studio.render.lights import LightSpec
@@ -92,15 +92,6 @@ def light_points(spec: LightSpec, n: int, seed: int = 0) -> np.ndarray:
         phi = np.where(big, np.pi / 4 * b / a, np.pi / 2 - np.pi / 4 * a / b)
     phi = np.nan_to_num(phi)
     return np.stack([r * np.cos(phi), r * np.sin(phi)], 1)
-
-
-def _basis(normal) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 3), (N, 3): two unit vectors perpendicular to each of ``normal`` (N, 3) and to each other."""
-    n = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
-    helper = np.where(np.abs(n[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    a = np.cross(n, helper)
-    a /= np.linalg.norm(a, axis=-1, keepdims=True)
-    return a, np.cross(n, a)
 
 
 class _LightRays:
@@ -254,7 +245,7 @@ class FastRenderer:
         if spec.radius <= 0 or len(disc) <= 1:
             return [np.broadcast_to(spec.L, points.shape)]
         axis = np.broadcast_to(self._area_axis(spec), points.shape) if spec.kind == "area" else spec.L - points
-        a, b = _basis(axis)
+        a, b = perpendicular_basis(axis)
         return [spec.L + s[0] * a + s[1] * b for s in disc * spec.radius]
 
     def _pixel_visibility(self, k: int, ray_vis) -> np.ndarray:
