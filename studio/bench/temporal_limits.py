@@ -26,13 +26,12 @@ import numpy as np
 from calib.errors import InputError
 from calib.fileio import check_writable
 from reports.charts import pyplot, save_figure
-from reports.metrics import defined_mean
 from studio.bench.publish import machine_info, publish
 from studio.console import info, table
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.hull_stage import HullConfig, run_hull_stage
 from studio.pipeline.scene import SceneRequest, build_scene
-from studio.pipeline.scores import References, score_sequence
+from studio.pipeline.scores import References, light_mean, score_sequence
 from studio.pipeline.temporal_stage import method_name, run_temporal_stage
 
 
@@ -47,19 +46,15 @@ def truth_predictions(scene, hulls, preds, base: str = "cnn_track") -> None:
 
 def method_rows(summary: dict) -> list[dict]:
     """Per method (light means): temporal error, its cut against the raw CNN, IoU against the truth."""
-    lights, means = summary["light_names"], summary["means"]
-
-    def mean_of(m, key):
-        return defined_mean([means.get(f"{l}/{m}_{key}", np.nan) for l in lights])
-
-    base = mean_of("cnn", "temporal_err")
+    base = light_mean(summary, "cnn", "temporal_err")
     rows = []
     for m in summary["methods"]:
         if m.startswith("baseline"):
             continue
-        err = mean_of(m, "temporal_err")
+        err = light_mean(summary, m, "temporal_err")
         rows.append({"method": m, "temporal_err": err, "cut_vs_cnn": 1 - err / base if base else None,
-                     "vs_truth_iou": mean_of(m, "vs_truth_iou"), "flicker": mean_of(m, "flicker")})
+                     "vs_truth_iou": light_mean(summary, m, "vs_truth_iou"),
+                     "flicker": light_mean(summary, m, "flicker")})
     return rows
 
 

@@ -30,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 from calib.fileio import write_json_atomic, write_text_atomic
-from reports.metrics import defined_mean
 from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
 from studio.console import info, warn
 from studio.interrupts import watched
@@ -40,7 +39,7 @@ from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_rende
 from studio.pipeline.report_stage import SideBySide, write_outputs
 from studio.pipeline.run_folder import RunFolder
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
-from studio.pipeline.scores import References, reference_name, score_sequence, scores_csv
+from studio.pipeline.scores import References, light_mean, reference_name, score_sequence, scores_csv
 from studio.pipeline.sweep import render_points, run_sweep
 from studio.pipeline.temporal_stage import parse_specs, run_temporal_stage
 from studio.render.presets import quality
@@ -184,14 +183,10 @@ def best_temporal(summary: dict) -> str | None:
     methods = [m for m in summary["methods"] if m.startswith("cnn_")]
     if not methods:
         return None
-    ref, lights, means = reference_name(summary), summary["light_names"], summary["means"]
-
-    def mean_of(m, key):
-        return defined_mean([means.get(f"{l}/{m}_{key}", np.nan) for l in lights])
-
-    base = mean_of("cnn", f"vs_{ref}_iou")
-    ok = [m for m in methods if mean_of(m, f"vs_{ref}_iou") >= base - 0.01] or methods
-    return min(ok, key=lambda m: (np.nan_to_num(mean_of(m, "temporal_err"), nan=np.inf), m))
+    ref = reference_name(summary)
+    base = light_mean(summary, "cnn", f"vs_{ref}_iou")
+    ok = [m for m in methods if light_mean(summary, m, f"vs_{ref}_iou") >= base - 0.01] or methods
+    return min(ok, key=lambda m: (np.nan_to_num(light_mean(summary, m, "temporal_err"), nan=np.inf), m))
 
 
 def _frame_shadows(scene: Scene, hulls: dict[int, HullFrame], preds: dict[int, dict[str, Prediction]],

@@ -113,6 +113,12 @@ def reference_name(summary: dict) -> str:
     return "truth" if any(k.endswith("_vs_truth_iou") for k in summary["means"]) else "hull"
 
 
+def light_mean(summary: dict, method: str, key: str) -> float:
+    """The mean over the lights of ``summary["means"]["<light>/<method>_<key>"]`` (NaN where undefined)."""
+    means = summary["means"]
+    return defined_mean([means.get(f"{l}/{method}_{key}", np.nan) for l in summary["light_names"]])
+
+
 def prefixed_root_errors(g, h, truth_g, truth_h, prefix: str) -> dict:
     """``{prefix}_g_err_cm`` (in the floor plane) and ``{prefix}_h_err_pct`` (reports.metrics.root_errors)."""
     errs = root_errors(g, h, truth_g, truth_h, Scene.up)
