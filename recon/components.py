@@ -8,8 +8,8 @@ the silhouette, which the real parts' hulls already cover. So a piece is kept wh
 at least one camera, a good share of its projection *inside that camera's image* is
 covered by no other piece (``UNIQUE_SHARE``). What falls outside an image is support from
 nothing: a camera that cannot see a piece cannot vouch for it, so a phantom slab kept by
-``outside="keep"`` is not kept because it projects outside the images; the largest piece is always kept, and crumbs of fewer than
-``MIN_VOXELS`` voxels are dropped.
+``outside="keep"`` is not kept because it projects outside the images. The largest piece is
+always kept, and crumbs of fewer than ``MIN_VOXELS`` voxels are dropped.
 
 Projections are made of the pieces' surface voxel centres, binned on a coarse pixel grid
 (about two voxel footprints a bin) so that the dots cover the projected area without holes.

@@ -27,7 +27,7 @@ from calib.errors import InputError
 from calib.fileio import check_writable
 from reports.charts import pyplot, save_figure
 from studio.bench.publish import machine_info, publish
-from studio.console import info, table
+from studio.console import get_console, info, table
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.hull_stage import HullConfig, run_hull_stage
 from studio.pipeline.scene import SceneRequest, build_scene
@@ -83,8 +83,6 @@ def run_bench_temporal_limits(cfg) -> dict:
            "results": rows, **machine_info("numpy", "opencv-contrib-python-headless")}
     table_rows = [(r["method"], f"{r['temporal_err']:.3f}", f"{100 * r['cut_vs_cnn']:+.0f}%",
                    f"{r['vs_truth_iou']:.3f}") for r in rows]
-    from studio.console import get_console
-
     get_console().print(table(f"temporal error, {len(preds)} frames (canonical, against the hull)",
                               ["method", "temporal err", "cut vs cnn", "IoU vs truth"], table_rows))
     info("bounds: 'truth' is a perfect predictor; 'cnn_static' a median over the whole sequence")
