@@ -42,7 +42,10 @@ class ProcessConfig:
     width: int | None = arg("override the preset's render width", default=None)
     samples: int | None = arg("override the preset's samples per pixel", default=None)
     workers: int = arg("processes for the per-frame hulls (0: one per CPU core)", default=0)
-    force: bool = arg("overwrite an existing output folder", default=False)
+    scheduler: str | None = arg("run the per-frame stages on Dask: local[:N] (a local cluster of N processes) "
+                                "or a scheduler address such as tcp://host:8786 (docs/cluster.md)", default=None)
+    force: bool = arg("start afresh: redo every frame (without it, a rerun into the same folder reuses the "
+                      "frames whose inputs did not change)", default=False)
 
 
 def run_process_command(cfg: ProcessConfig) -> None:
@@ -60,7 +63,7 @@ def run_process_command(cfg: ProcessConfig) -> None:
                                checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render,
                                report=cfg.report, render_mode=cfg.render_mode, sweep=cfg.sweep, preset=cfg.preset,
                                width=cfg.width, samples=cfg.samples, workers=cfg.workers,
-                               force=cfg.force))
+                               scheduler=cfg.scheduler, force=cfg.force))
 
 
 @dataclass

@@ -6,6 +6,10 @@ canonical frame; :func:`run_cnn_stage` maps it over the scene's frames and write
     <light>/000000.png   # soft occupancy, 255 = occluder, on the frame's canonical plane for that light
     frames.json          # per frame the canonical frame (CanonicalFrame.to_dict, calibration frame and
                          # unit) and, per light, its plane (eye, normal); the internal-world frame too
+
+With a :class:`studio.pipeline.resume.FrameCache`, a frame whose inputs (:func:`frame_digest`:
+the monocular mask and camera, the lights, the weights, the code) are an earlier record's is
+not predicted again.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ from calib.virtual import CanonicalFrame
 from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
 from studio.console import progress
+from studio.pipeline.parallel import FramePool, per_process
+from studio.pipeline.resume import STAGE_CODE, Digest, FrameCache, code_digest, digest_of_file
 from studio.pipeline.scene import Scene
 
 
@@ -65,23 +71,56 @@ def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None 
     return out
 
 
-def run_cnn_stage(scene: Scene, predictor, out: Path | None = None) -> dict[int, dict[str, Prediction]]:
+def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: FrameCache | None = None,
+                  pool: FramePool | None = None) -> dict[int, dict[str, Prediction]]:
     """Every frame of the scene: frame -> method -> Prediction (:func:`cnn_frame`); writes ``out``
-    (module docstring, the CNN's textures) when given."""
+    (module docstring, the CNN's textures) when given; reuses ``cache``'s matching records. On a
+    ``pool`` with a cluster the frames run there, each worker loading the weights once."""
     results: dict[int, dict[str, Prediction]] = {}
-    for f in progress(scene.frames, total=len(scene.frames), description=f"CNN shadows ({scene.mono})"):
-        results[f] = cnn_frame(scene, predictor, f)
-        if out is not None:
-            write_textures(scene, out, f, results[f]["cnn"])
+    cached = cache is not None and out is not None
+    digests = {f: frame_digest(scene, predictor, f) for f in scene.frames} if cached else {}
+    for f in scene.frames:
+        got = cache.get(f, digests[f]) if cached else None
+        if got is not None:
+            results[f] = got
+    todo = [f for f in scene.frames if f not in results]
+    pool = pool or FramePool(1)
+    source = predictor if pool.client is None else predictor.path  # a worker loads the weights itself
+    done = pool.map(_predict_frame, todo, (scene, source, out), forks=False)
+    for f, (preds, files) in progress(done, total=len(todo), description=f"CNN shadows ({scene.mono})"):
+        results[f] = preds
+        if cached:
+            cache.put(f, digests[f], preds, [str(p.relative_to(cache.out)) for p in files])
+    results = {f: results[f] for f in scene.frames}
     if out is not None:
         write_frames_json(scene, out, {f: r["cnn"] for f, r in results.items()}, predictor)
     return results
 
 
-def write_textures(scene: Scene, out: Path, f: int, pred: Prediction) -> None:
-    """``out/<light>/000000.png``: one prediction's textures (255 = occluder)."""
-    for name, tex in zip(scene.light_names, pred.textures()):
-        write_image_atomic(out / name / f"{f:06d}.png", tex, force=True)
+def _predict_frame(f: int, scene: Scene, predictor, out: Path | None) -> tuple[dict[str, Prediction], list[Path]]:
+    """Frame ``f``'s predictions (:func:`cnn_frame`) and the CNN textures written to ``out``.
+    ``predictor``: a loaded predictor, or the checkpoint's path (loaded once per process)."""
+    if isinstance(predictor, (str, Path)):
+        from studio.canonical.predict import ShadowPredictor
+
+        predictor = per_process("cnn", str(predictor), lambda: ShadowPredictor(predictor))
+    preds = cnn_frame(scene, predictor, f)
+    return preds, (write_textures(scene, out, f, preds["cnn"]) if out is not None else [])
+
+
+def frame_digest(scene: Scene, predictor, f: int) -> str:
+    """The digest of everything frame ``f``'s predictions depend on (:mod:`studio.pipeline.resume`)."""
+    return Digest().add(code_digest(*STAGE_CODE["cnn"]), digest_of_file(predictor.path), predictor.pad,
+                        scene.seq.rig[scene.mono], scene.seq.mask(scene.mono, f), scene.floor, scene.up,
+                        scene.light_names, scene.light_positions).hex()
+
+
+def write_textures(scene: Scene, out: Path, f: int, pred: Prediction) -> list[Path]:
+    """``out/<light>/000000.png``: one prediction's textures (255 = occluder); returns the paths."""
+    paths = [out / name / f"{f:06d}.png" for name in scene.light_names]
+    for path, tex in zip(paths, pred.textures()):
+        write_image_atomic(path, tex, force=True)
+    return paths
 
 
 def write_frames_json(scene: Scene, out: Path, preds: dict[int, Prediction], predictor=None) -> None:

@@ -10,6 +10,12 @@ writes the outputs (never the way the next stage gets its input)::
     subject.json                    # floor, voxel size and why, per-frame g (calibration frame), h (m), timings,
                                     # frames skipped and why
     shadows/<light>/000000.png ...  # the hull's canonical shadow per light (255 = occluder), on its own plane
+
+With a :class:`studio.pipeline.resume.FrameCache` (``studio process``), a frame whose inputs are
+those of an earlier run's record (:func:`frame_digest`) is not carved again, and the returned
+frames hold no mesh in memory: :func:`hull_mesh` reads it back from ``meshes/`` when needed,
+so a run's memory does not grow with its meshes, and a reused frame and a computed one give
+the later stages the very same mesh.
 """
 
 from __future__ import annotations
@@ -23,16 +29,18 @@ import numpy as np
 
 from calib.errors import InputError
 from calib.fileio import write_image_atomic, write_json_atomic
+from calib.similarity import Similarity
 from calib.virtual import DEFAULT_PAD, CanonicalFrame
 from recon.carve import outside_report
 from recon.frame import HullOptions, carve_frame, reconstruct_frame
-from recon.mesh import Mesh, decimate, write_ply
+from recon.mesh import Mesh, decimate, read_ply, write_ply
 from recon.resolution import DECIMATION_SLACK, Resolution, choose_resolution
 from recon.shadow import canonical_shadow
 from recon.subject import subject_root
 from studio.console import info, progress, warn
-from studio.pipeline.parallel import cpu_workers, map_frames
+from studio.pipeline.parallel import FramePool
 from studio.pipeline.plausible import full_masks, warn_full_masks
+from studio.pipeline.resume import STAGE_CODE, Digest, FrameCache, code_digest
 from studio.pipeline.scene import COARSE, Scene
 
 
@@ -80,7 +88,8 @@ class HullFrame:
 
     Attributes:
         frame: the frame index.
-        mesh: the hull mesh (decimated to the budget when asked).
+        mesh: the hull mesh (decimated to the budget when asked), or None once it is written:
+            :func:`hull_mesh` reads it back from ``mesh_file``.
         g: (3,) float, the floor contact point; h: the height in metres.
         canonical: the hull's own canonical frame (its g and h).
         shadows: (K, N, N) bool, the hull's canonical shadow per scene light on ``canonical``.
@@ -88,10 +97,12 @@ class HullFrame:
         outside: camera name -> fraction of the hull outside its image.
         full: (camera, frame) -> fraction of the image its mask covers, where more than
             :data:`studio.pipeline.plausible.FULL_MASK`.
+        mesh_file: the written PLY (calibration frame and unit), or None.
+        digest: the digest of the frame's inputs (:func:`frame_digest`), or "".
     """
 
     frame: int
-    mesh: Mesh
+    mesh: Mesh | None
     g: np.ndarray
     h: float
     canonical: CanonicalFrame
@@ -99,6 +110,27 @@ class HullFrame:
     record: dict
     outside: dict[str, float] = field(default_factory=dict)
     full: dict[tuple[str, int], float] = field(default_factory=dict)
+    mesh_file: Path | None = None
+    digest: str = ""
+
+
+@dataclass(frozen=True)
+class MeshFile:
+    """A hull mesh in a PLY (calibration frame and unit); calling it reads it:
+    ((V, 3) float, internal world; (F, 3) int). Small, so it travels to cluster workers."""
+
+    path: Path
+    to_world: Similarity
+
+    def __call__(self) -> tuple[np.ndarray, np.ndarray]:
+        mesh = read_ply(self.path)
+        v = mesh.vertices if self.to_world.is_identity else self.to_world.points(mesh.vertices)
+        return v, mesh.faces
+
+
+def hull_mesh(scene: Scene, hf: HullFrame) -> Mesh:
+    """``hf``'s mesh, internal world: in memory, or read back from its PLY."""
+    return hf.mesh if hf.mesh is not None else Mesh(*MeshFile(hf.mesh_file, scene.to_world)())
 
 
 @dataclass(eq=False)
@@ -175,22 +207,34 @@ def finish_frame(scene: Scene, plan: HullPlan, f: int, r, t0: float) -> HullFram
     return HullFrame(f, mesh, r.g, r.h, frame, shadows, record, outside)
 
 
-def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None, workers: int = 0) -> HullResult:
+def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None, workers: int | FramePool = 0,
+                   cache: FrameCache | None = None) -> HullResult:
     """Every frame's hull (skipping, and listing, frames with an empty mask or no hull); writes ``out``.
 
-    The frames run in ``workers`` processes (0: one per CPU core; :mod:`studio.pipeline.parallel`).
+    The frames run in ``workers`` processes (0: one per CPU core), or on a :class:`FramePool`'s
+    cluster (:mod:`studio.pipeline.parallel`). With ``cache`` (and ``out``), frames recorded with
+    the same inputs are reused, and the frames keep no mesh in memory (module docstring).
     """
+    pool = workers if isinstance(workers, FramePool) else FramePool(workers)
+    cached = cache is not None and out is not None
     plan = plan_hull(scene, cfg)
-    frames, skipped = {}, []
-    n = cpu_workers(len(scene.frames), workers)
-    if n > 1:
-        info(f"visual hulls: {n} worker processes")
-    done = map_frames(_frame_or_skip, scene.frames, (scene, plan, out), n)
-    for f, got in progress(done, total=len(scene.frames), description="visual hulls"):
-        if isinstance(got, HullFrame):
-            frames[f] = got
+    frames, skipped, todo, digests = {}, [], [], {}
+    for f in scene.frames:
+        got = None
+        if cached:
+            digests[f] = frame_digest(scene, plan, f)
+            got = cache.get(f, digests[f])
+        if got is None:
+            todo.append(f)
         else:
-            skipped.append({"frame": f, "why": got})
+            _keep(frames, skipped, f, got, out)
+    if todo and (n := pool.size(len(todo))) > 1:
+        info(f"visual hulls: {n} {'worker processes' if pool.client is None else 'cluster workers'}")
+    done = pool.map(_frame_or_skip, todo, (scene, plan, out, not cached)) if todo else iter(())
+    for f, got in progress(done, total=len(todo), description="visual hulls") if todo else ():
+        if cached:
+            got = _recorded(cache, out, f, digests[f], got, scene.light_names)
+        _keep(frames, skipped, f, got, out)
     result = HullResult(dict(sorted(frames.items())), sorted(skipped, key=lambda s: s["frame"]), plan)
     _warn_skipped(result.skipped)
     _warn_outside(result, scene.hull_cameras, cfg.outside)
@@ -207,8 +251,41 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None, worke
     return result
 
 
-def _frame_or_skip(f: int, scene: Scene, plan: HullPlan, out: Path | None) -> HullFrame | str:
-    """Frame ``f``'s :class:`HullFrame`, written to ``out``; or why it is skipped (an empty mask, no hull)."""
+def _keep(frames: dict, skipped: list, f: int, got: HullFrame | str, out: Path | None) -> None:
+    if isinstance(got, HullFrame):
+        if got.mesh is None:
+            got.mesh_file = _mesh_path(out, f)  # wherever the output folder is now
+        frames[f] = got
+    else:
+        skipped.append({"frame": f, "why": got})
+
+
+def _recorded(cache: FrameCache, out: Path, f: int, digest: str, got: HullFrame | str, lights: list[str]):
+    """Record a computed frame (without its mesh, which is in its PLY) and return what the run keeps."""
+    if isinstance(got, HullFrame):
+        got.mesh, got.digest = None, digest
+        files = [_mesh_path(out, f)] + [out / "shadows" / n / f"{f:06d}.png" for n in lights]
+    else:
+        files = []
+    cache.put(f, digest, got, [str(p.relative_to(cache.out)) for p in files])
+    return got
+
+
+def frame_digest(scene: Scene, plan: HullPlan, f: int) -> str:
+    """The digest of everything frame ``f``'s hull and its outputs depend on (:mod:`studio.pipeline.resume`)."""
+    masks, _ = _masks(scene, f)
+    return Digest().add(code_digest(*STAGE_CODE["recon"]), plan.options, plan.resolution, plan.config,
+                        scene.hull_cams(), scene.floor, scene.up, scene.to_world, scene.light_names,
+                        scene.light_positions, masks).hex()
+
+
+def _mesh_path(out: Path, f: int) -> Path:
+    return out / "meshes" / f"{f:06d}.ply"
+
+
+def _frame_or_skip(f: int, scene: Scene, plan: HullPlan, out: Path | None, keep_mesh: bool = True) -> HullFrame | str:
+    """Frame ``f``'s :class:`HullFrame`, written to ``out`` (without its mesh unless ``keep_mesh``: it is
+    in its PLY); or why it is skipped (an empty mask, no hull)."""
     masks, empty = _masks(scene, f)
     if empty:
         return f"the mask is empty in camera(s) {', '.join(empty)}"
@@ -219,6 +296,8 @@ def _frame_or_skip(f: int, scene: Scene, plan: HullPlan, out: Path | None) -> Hu
     hf.full = full_masks(scene.hull_cameras, masks, f)
     if out is not None:
         _write_frame(scene, out, hf)
+        if not keep_mesh:
+            hf.mesh = None
     return hf
 
 
@@ -227,7 +306,7 @@ def _write_frame(scene: Scene, out: Path, hf: HullFrame) -> None:
     mesh = hf.mesh
     if not scene.to_world.is_identity:
         mesh = Mesh(scene.to_user(mesh.vertices), mesh.faces)
-    write_ply(out / "meshes" / f"{hf.frame:06d}.ply", mesh)
+    write_ply(_mesh_path(out, hf.frame), mesh)
     for name, shadow in zip(scene.light_names, hf.shadows):
         write_image_atomic(out / "shadows" / name / f"{hf.frame:06d}.png", shadow.astype(np.uint8) * 255, force=True)
 

@@ -19,6 +19,15 @@ hand-over):
 
 ``scene.json`` records the scene: the transform from the calibration's frame to the
 internal world, the floor and how it was found, the lights and the cameras.
+
+**Resuming.** Run again on the same ``OUT``, the command updates it in place
+(:class:`studio.pipeline.run_folder.RunFolder`): the hull, CNN and render stages reuse every
+frame whose inputs are those of the earlier run's record (:mod:`studio.pipeline.resume`), and
+redo the rest (a new mask, another light, another ``--resolution``); an interrupted run goes
+on where it stopped. The sequence-level outputs (temporal smoothing, scores, videos, report)
+are rebuilt from the per-frame results. ``--force`` redoes everything. Outputs of stages
+this run does not run (``--no-render``, ``--no-report``) and of frames it does not process are
+removed, so ``OUT`` holds one run's files.
 """
 
 from __future__ import annotations
@@ -34,9 +43,12 @@ from studio.canonical.predict import DEFAULT_WEIGHTS, ShadowPredictor
 from studio.console import info, warn
 from studio.interrupts import watched
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
-from studio.pipeline.hull_stage import HullConfig, HullFrame, run_hull_stage
+from studio.pipeline.cluster import cluster_client
+from studio.pipeline.hull_stage import HullConfig, HullFrame, MeshFile, run_hull_stage
+from studio.pipeline.parallel import FramePool
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
-from studio.pipeline.report_stage import SideBySide, write_outputs
+from studio.pipeline.report_stage import REPORT_OUTPUTS, SideBySide, write_outputs
+from studio.pipeline.resume import CACHE, FrameCache
 from studio.pipeline.run_folder import RunFolder
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
 from studio.pipeline.scores import References, light_mean, reference_name, score_sequence, scores_csv
@@ -65,6 +77,7 @@ class ProcessOptions:
     width: int | None = None
     samples: int | None = None
     workers: int = 0
+    scheduler: str | None = None
     force: bool = False
 
 
@@ -101,7 +114,7 @@ def run_process(opts: ProcessOptions) -> dict:
     The output folder is checked before any work and filled through a
     :class:`studio.pipeline.run_folder.RunFolder`: complete, or marked incomplete.
     """
-    folder = RunFolder(opts.out, opts.force)
+    folder = RunFolder(opts.out, opts.force, resumable="studio process")
     timer = _Timer()
     predictor = _load_predictor(opts.checkpoint)
     n = predictor.n if predictor else opts.hull.texture_size
@@ -113,17 +126,52 @@ def run_process(opts: ProcessOptions) -> dict:
                               + (["temporal"] if predictor and specs else []))
     if opts.render:
         check_render(scene, render_cfg)
-    with folder as out:
+    with folder as out, cluster_client(opts.scheduler, opts.workers) as client:
         timer.on_lap = folder.done
-        summary = _run_stages(opts, scene, predictor, specs, render_cfg, timer, out)
+        caches = {stage: FrameCache(out, stage, folder.reuse) for stage in PER_FRAME_STAGES}
+        summary = _run_stages(opts, scene, predictor, specs, render_cfg, timer, out, caches,
+                              FramePool(opts.workers, client))
+        _say_reused(caches, len(scene.frames), folder.reuse)
     if opts.report:
         info(f"process: report in {folder.out / 'report.html'}")
     info(f"process: done; results in {folder.out}")
     return summary
 
 
+PER_FRAME_STAGES = ("recon", "cnn", "render")  # each writes OUT/<stage>/ and keeps OUT/cache/<stage>/
+
+
+def _say_reused(caches: dict[str, FrameCache], n_frames: int, reuse: bool) -> None:
+    if reuse:
+        parts = [f"{c.stage} {c.reused}" for c in caches.values() if c.reused or c.computed]
+        info(f"process: reused {min((c.reused for c in caches.values() if c.reused or c.computed), default=0)} "
+             f"of {n_frames} frames from the earlier run ({', '.join(parts)}; frames redone: "
+             f"{', '.join(f'{c.stage} {c.computed}' for c in caches.values() if c.reused or c.computed)})")
+
+
+def _remove_stale(out: Path, opts: ProcessOptions, scene: Scene, caches: dict[str, FrameCache], specs,
+                  cnn: bool) -> None:
+    """Remove what an earlier run in ``out`` wrote and this one does not: the records and files of
+    frames not processed now, and the outputs of stages not run now (``cnn``: whether the CNN ran)."""
+    import shutil
+
+    ran = {"recon": True, "cnn": cnn, "render": opts.render}
+    for stage, cache in caches.items():
+        if ran[stage]:
+            cache.prune(scene.frames)
+        else:
+            for path in (out / stage, out / CACHE / stage):
+                shutil.rmtree(path, ignore_errors=True)
+    if not specs:
+        shutil.rmtree(out / "temporal", ignore_errors=True)
+    if not opts.report:
+        for name in REPORT_OUTPUTS:
+            path = out / name
+            shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
+
+
 def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str], render_cfg: RenderConfig,
-                timer: _Timer, out: Path) -> dict:
+                timer: _Timer, out: Path, caches: dict[str, FrameCache], pool: FramePool) -> dict:
     """The stages of :func:`run_process`, writing into ``out``; returns the summary."""
     n = render_cfg.texture_size
     write_json_atomic(out / "scene.json", scene.to_dict())
@@ -134,9 +182,10 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
     hull_cfg = HullConfig(**{**vars(opts.hull), "texture_size": n})
     if opts.render and opts.render_mode == "fast":  # the fast renderer's ray caster pays per triangle
         hull_cfg = replace(hull_cfg, decimation_slack=1.0)
-    hulls = run_hull_stage(scene, hull_cfg, out / "recon", opts.workers).frames
+    hulls = run_hull_stage(scene, hull_cfg, out / "recon", pool, caches["recon"]).frames
     timer.lap("recon")
-    preds = run_cnn_stage(scene, predictor, out / "cnn") if predictor else {}
+    preds = run_cnn_stage(scene, predictor, out / "cnn", caches["cnn"], pool) if predictor else {}
+    _remove_stale(out, opts, scene, caches, specs, cnn=predictor is not None)
     timer.lap("cnn")
     if specs:
         run_temporal_stage(scene, predictor, preds, specs, out / "temporal")
@@ -155,7 +204,8 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
         shadows = _frame_shadows(scene, hulls, preds, summary["best_temporal"])
         if summary["best_temporal"] is None:  # e.g. a single frame: nothing was smoothed
             render_cfg.variants = [v for v in render_cfg.variants if v != "temporal"]
-        run_render_stage(scene, render_cfg, shadows, out / "render", on_frame=side)
+        run_render_stage(scene, render_cfg, shadows, out / "render", on_frame=side, cache=caches["render"],
+                         pool=pool)
         timer.lap("render")
         if opts.sweep:
             with watched():  # Cycles and Blender again: an interrupt ends the run at once (studio.interrupts)
@@ -202,7 +252,9 @@ def _frame_shadows(scene: Scene, hulls: dict[int, HullFrame], preds: dict[int, d
             if f in preds and method in preds[f]:
                 p = preds[f][method]
                 gobos[variant] = (p.canonical, dict(zip(scene.light_names, p.textures())))
-        out[f] = FrameShadows((hulls[f].mesh.vertices, hulls[f].mesh.faces), gobos)
+        hf = hulls[f]  # the mesh stays in its PLY until the render reads it
+        hull = (hf.mesh.vertices, hf.mesh.faces) if hf.mesh is not None else MeshFile(hf.mesh_file, scene.to_world)
+        out[f] = FrameShadows(hull, gobos, hull_digest=hf.digest)
     return out
 
 

@@ -25,6 +25,7 @@ from studio.pipeline.scene import Scene
 from studio.pipeline.scores import References, reference_name
 
 VIDEO_HEIGHT = 240
+REPORT_OUTPUTS = ("video", "charts", "report.html")  # what the report stage writes in OUT
 
 
 def _iou(row: dict, light: str, method: str, ref: str) -> str:

@@ -11,8 +11,13 @@
   folder without it is complete. It says (JSON) the command, the stages done, and, if the run
   stopped, why: ``{"status": "running" | "failed" | "interrupted", "stages_done": [...],
   "stopped": {"why": ..., "when": "after the recon stage"}}``. Every other file in the folder is complete
-  (all writes are atomic). A later run refuses a folder with the marker unless ``--force``;
-  resuming from ``stages_done`` is left to a later issue.
+  (all writes are atomic). A later run refuses a folder with the marker unless ``--force``.
+- ``resumable=True`` (``studio process``): a folder that holds an earlier run of the same
+  command, complete or stopped, is *updated in place* instead of refused: the stages reuse
+  the per-frame results whose inputs did not change (:mod:`studio.pipeline.resume`) and
+  rebuild the rest. ``--force`` still starts afresh (staging folder, nothing reused). A
+  folder that another process is writing now (its marker names a live pid) is refused.
+  Any other existing folder is refused without ``--force``, as before.
 - A file-system error (read-only, disk full, ...) becomes one line naming the path and what
   was kept (:class:`calib.errors.OutputError`); an interrupt keeps its signal and gains that
   line's detail (:class:`studio.interrupts.Interrupted`).
@@ -52,20 +57,56 @@ def _check_not_unfinished(out: Path, force: bool) -> None:
         raise InputError(f"{out}: holds an unfinished run ({MARKER}{why}); use --force to start it again")
 
 
+def _is_earlier_run(out: Path, signature: str) -> bool:
+    """Whether folder ``out`` holds an earlier run (complete or stopped) written with ``signature``."""
+    for name in (RUN_FILE, MARKER):
+        try:
+            data = read_json(out / name)
+        except InputError:
+            continue
+        if isinstance(data, dict) and data.get("signature") == signature:
+            return True
+    return False
+
+
+def _check_not_running(out: Path) -> None:
+    marker = unfinished(out) or {}
+    pid = marker.get("pid")
+    if marker.get("status") == "running" and isinstance(pid, int) and pid != os.getpid():
+        try:
+            os.kill(pid, 0)
+        except (ProcessLookupError, PermissionError, OverflowError):
+            return
+        raise InputError(f"{out}: process {pid} is writing this run now ({MARKER}); wait for it, or stop it")
+
+
+RUN_FILE = "run.json"  # a complete resumable run's signature (what a later run may update in place)
+
+
 class RunFolder:
     """``with RunFolder(out, force) as work:`` write the run's files into ``work`` (module docstring).
 
     Construct it before any work (the checks); enter it when the inputs are validated.
+    ``resumable``: a signature (e.g. "studio process") with which an earlier run's folder is
+    updated in place; then :attr:`reuse` is True and the stages may reuse its per-frame records.
     """
 
-    def __init__(self, out, force: bool = False):
+    def __init__(self, out, force: bool = False, resumable: str | None = None):
         self.out = Path(out)
-        _check_not_unfinished(self.out, force)
-        check_output_dir(self.out, force)
-        self.work = self.out.with_name(self.out.name + STAGING_SUFFIX) if self.out.exists() else self.out
+        self.signature = resumable
+        self.reuse = bool(resumable) and not force and self.out.is_dir() and _is_earlier_run(self.out, resumable)
+        if self.reuse:
+            _check_not_running(self.out)
+            self.resumed_from = unfinished(self.out)
+            check_output_dir(self.out, True)
+            self.work = self.out
+        else:
+            _check_not_unfinished(self.out, force)
+            check_output_dir(self.out, force)
+            self.work = self.out.with_name(self.out.name + STAGING_SUFFIX) if self.out.exists() else self.out
         self.status = {"status": "running", "command": list(sys.argv), "pid": os.getpid(),
                        "started": time.strftime("%Y-%m-%dT%H:%M:%S"), "output": str(self.out),
-                       "stages_done": [], "stopped": None}
+                       "signature": resumable, "stages_done": [], "stopped": None}
         self._remove_hook = None
 
     # ----- the run -------------------------------------------------------------------------
@@ -123,14 +164,22 @@ class RunFolder:
                 f"{MARKER} there marks the run unfinished")
         if self.work != self.out:
             text += f"; the earlier output in {self.out} is unchanged"
+        elif self.signature:
+            text += "; run the same command again to continue it (frames already done are reused)"
         return text
 
     def _write_marker(self) -> None:
         write_json_atomic(self.work / MARKER, self.status, force=True)
 
     def _clear_staging(self) -> None:
-        """Remove an earlier run's staging folder (only one that holds the marker: ours)."""
-        if self.work == self.out or not self.work.exists():
+        """Remove an earlier run's staging folder (only one that holds the marker: ours); when
+        updating ``out`` in place, that of an interrupted ``--force`` run, which this run abandons."""
+        staging = self.out.with_name(self.out.name + STAGING_SUFFIX)
+        if self.work == self.out:
+            if staging.is_dir() and (staging / MARKER).is_file():
+                shutil.rmtree(staging)
+            return
+        if not self.work.exists():
             return
         if not (self.work / MARKER).is_file():
             raise OutputError(f"{self.work}: is in the way of the run's work folder and is not one "
@@ -139,6 +188,9 @@ class RunFolder:
 
     def _finish(self) -> None:
         """Remove the marker; with a staging folder, swap it in for the earlier output."""
+        if self.signature:
+            write_json_atomic(self.work / RUN_FILE, {"signature": self.signature, "command": self.status["command"],
+                                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}, force=True)
         (self.work / MARKER).unlink()
         if self.work != self.out:
             replace_folder(self.work, self.out)

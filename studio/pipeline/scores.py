@@ -28,7 +28,7 @@ from calib.virtual import CanonicalFrame
 from recon.shadow import canonical_shadow
 from reports.metrics import defined_mean, dice, iou, root_errors
 from studio.pipeline.cnn_stage import Prediction
-from studio.pipeline.hull_stage import HullFrame, skipped_frames
+from studio.pipeline.hull_stage import HullFrame, hull_mesh, skipped_frames
 from studio.pipeline.scene import Scene
 from temporal.flicker import temporal_error
 from temporal.textures import warp_to
@@ -41,12 +41,18 @@ class References:
         self.scene, self.hulls, self.truth = scene, hulls, scene.seq.truth
         self._cache: dict[tuple, np.ndarray] = {}
         self._truth_meshes: dict[int, tuple] = {}
+        self._hull_meshes: dict[int, tuple] = {}
 
     def mesh(self, ref: str, f: int):
         """((V, 3), (F, 3)) of reference ``ref`` ("hull" or "truth") at frame ``f``, or None."""
         if ref == "hull":
             h = self.hulls.get(f)
-            return None if h is None else (h.mesh.vertices, h.mesh.faces)
+            if h is None:
+                return None
+            if f not in self._hull_meshes:
+                m = hull_mesh(self.scene, h)
+                self._hull_meshes = {f: (m.vertices, m.faces)}  # keep one frame: they are big
+            return self._hull_meshes[f]
         if self.truth is None:
             return None
         if f not in self._truth_meshes:

@@ -19,7 +19,7 @@ from calib.errors import InputError
 from recon.shadow import canonical_shadow
 from reports.metrics import defined_mean, iou
 from studio.console import info, progress
-from studio.pipeline.hull_stage import HullConfig, HullFrame, hull_frame, plan_hull
+from studio.pipeline.hull_stage import HullConfig, HullFrame, hull_frame, hull_mesh, plan_hull
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, scene_layout
 from studio.pipeline.scene import Scene
 from studio.render.fast_check import compare_fast_to_cycles
@@ -48,8 +48,11 @@ def settings(scene: Scene, cfg: HullConfig) -> list[tuple[str, Scene, HullConfig
 def _score(scene: Scene, hf: HullFrame, ref_hulls: dict[int, HullFrame]) -> float:
     """Mean IoU over lights of ``hf``'s canonical shadows against the truth's (or the run's hull's)."""
     truth = scene.seq.truth
-    ref = truth.mesh(hf.frame) if truth is not None else (ref_hulls[hf.frame].mesh.vertices,
-                                                           ref_hulls[hf.frame].mesh.faces)
+    if truth is not None:
+        ref = truth.mesh(hf.frame)
+    else:
+        m = hull_mesh(scene, ref_hulls[hf.frame])
+        ref = (m.vertices, m.faces)
     vals = [iou(s, canonical_shadow(ref[0], ref[1], hf.canonical, L)) for s, L in zip(hf.shadows, scene.light_positions)]
     return defined_mean(vals)
 

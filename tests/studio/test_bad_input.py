@@ -150,8 +150,6 @@ ROWS = [
      ["error:", "camera 'cam99' is not in the sequence", "it has cam00, cam01, cam02, cam03"]),
     ("bad checkpoint", _write("bad.pt", b"not a checkpoint"), ["--checkpoint", "{seq}/bad.pt"], 1,
      ["error:", "bad.pt: not a readable checkpoint", "UnpicklingError"]),
-    ("existing output without --force", None, ["--no-force"], 1,
-     ["error:", "already exists (use --force to overwrite)", "out"]),
 ]
 
 
@@ -196,6 +194,21 @@ def test_bad_input_table(base, tmp_path, capsys, row):
         assert err.strip().splitlines()[-1] == lines[0] and _digest(out) == before  # nothing lost
     else:
         _assert_valid(out)
+
+
+def test_an_existing_folder_that_is_no_earlier_run_is_not_overwritten(base, tmp_path, capsys):
+    """An earlier run of studio process is updated in place (tests/studio/test_pipeline_resume.py);
+    any other existing folder needs --force."""
+    seq, ckpt, earlier = base
+    out = tmp_path / "out"
+    shutil.copytree(earlier, out)
+    (out / "run.json").unlink()  # now just a folder of files
+    before = _digest(out)
+    capsys.readouterr()
+    assert main(_args(seq, out, ckpt, "--no-force")) == 1
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "already exists (use --force to overwrite)" in line and str(out) in line
+    assert _digest(out) == before
 
 
 def test_frames_skipped_for_an_empty_monocular_mask_are_listed(base, tmp_path):

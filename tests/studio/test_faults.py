@@ -279,9 +279,11 @@ def test_an_interrupted_force_run_leaves_the_earlier_output_as_it_was(tiny, tmp_
     marker = assert_valid_outputs(staging)
     assert marker["status"] == "interrupted" and marker["stages_done"] == ["scene", "recon"]
     monkeypatch.undo()
-    assert main(args) == 1 and "already exists" in capsys.readouterr().err
     assert main(["--traceback", *args, "--force"]) == 0  # the staging folder is cleared and reused
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
+    capsys.readouterr()
+    assert main(args) == 0  # without --force: the run is updated in place, every frame reused
+    assert "reused 2 of 2 frames" in capsys.readouterr().err.replace("\n", " ")
 
 
 def test_an_unfinished_run_is_named_as_such(tiny, tmp_path, capsys):
