@@ -65,7 +65,7 @@ def cluster_client(spec: str | None, workers: int = 0):
         from studio.pipeline.parallel import cpu_workers
 
         n = n or cpu_workers(1 << 30, workers)
-        with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        with _spawnable_path(), distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                       silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:
             info(f"dask: a local cluster of {n} worker processes")
             yield client
@@ -77,6 +77,22 @@ def cluster_client(spec: str | None, workers: int = 0):
     with client:
         info(f"dask: scheduler {where}, {cluster_size(client)} worker(s)")
         yield client
+
+
+@contextmanager
+def _spawnable_path():
+    """sys.path without Blender's script folders while the local workers start (they inherit it):
+    once bpy is imported here, its ``scripts/modules`` lead a fresh ``import bpy`` to the wrong
+    package (``No module named '_bpy'``, measured)."""
+    import os
+    import sys
+
+    saved = list(sys.path)
+    sys.path[:] = [p for p in saved if f"{os.sep}bpy{os.sep}" not in p]
+    try:
+        yield
+    finally:
+        sys.path[:] = saved
 
 
 def cluster_size(client) -> int:

@@ -228,9 +228,13 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None, worke
             todo.append(f)
         else:
             _keep(frames, skipped, f, got, out)
-    if todo and (n := pool.size(len(todo))) > 1:
+    forks = scene.seq.forks_safely(scene.hull_cameras)
+    if todo and (n := pool.size(len(todo), forks)) > 1:
         info(f"visual hulls: {n} {'worker processes' if pool.client is None else 'cluster workers'}")
-    done = pool.map(_frame_or_skip, todo, (scene, plan, out, not cached)) if todo else iter(())
+    elif todo and not forks and pool.client is None and pool.size(len(todo)) > 1:
+        info("visual hulls: one process (masks from videos cannot be decoded in forked workers; "
+             "--scheduler local runs them in parallel)")
+    done = pool.map(_frame_or_skip, todo, (scene, plan, out, not cached), forks) if todo else iter(())
     for f, got in progress(done, total=len(todo), description="visual hulls") if todo else ():
         if cached:
             got = _recorded(cache, out, f, digests[f], got, scene.light_names)

@@ -152,7 +152,8 @@ def _say_reused(caches: dict[str, FrameCache], n_frames: int, reuse: bool) -> No
 def _remove_stale(out: Path, opts: ProcessOptions, scene: Scene, caches: dict[str, FrameCache], specs,
                   cnn: bool) -> None:
     """Remove what an earlier run in ``out`` wrote and this one does not: the records and files of
-    frames not processed now, and the outputs of stages not run now (``cnn``: whether the CNN ran)."""
+    frames not processed now, the outputs of stages not run now (``cnn``: whether the CNN ran), and the
+    temporal and report stages', which it rebuilds."""
     import shutil
 
     ran = {"recon": True, "cnn": cnn, "render": opts.render}
@@ -162,12 +163,10 @@ def _remove_stale(out: Path, opts: ProcessOptions, scene: Scene, caches: dict[st
         else:
             for path in (out / stage, out / CACHE / stage):
                 shutil.rmtree(path, ignore_errors=True)
-    if not specs:
-        shutil.rmtree(out / "temporal", ignore_errors=True)
-    if not opts.report:
-        for name in REPORT_OUTPUTS:
-            path = out / name
-            shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
+    shutil.rmtree(out / "temporal", ignore_errors=True)  # sequence-level: rebuilt whole, if asked for
+    for name in REPORT_OUTPUTS:  # sequence-level too: rebuilt whole, if asked for
+        path = out / name
+        shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
 
 
 def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str], render_cfg: RenderConfig,

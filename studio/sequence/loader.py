@@ -106,6 +106,11 @@ class Sequence:
     def mask_source(self, name: str) -> str:
         return self._source(name).masks.kind
 
+    def forks_safely(self, names) -> bool:
+        """Whether a forked child can read these cameras' masks: not from videos, since OpenCV's
+        video decoder hangs when opened in a child forked after the parent used one (measured)."""
+        return not any(isinstance(self._source(n).masks, VideoFrames) for n in names)
+
     def mask(self, name: str, frame: int) -> np.ndarray:
         """(H, W) bool silhouette of camera ``name`` in ``frame`` (subject = True)."""
         src = self._source(name)

@@ -2,7 +2,11 @@
 
 Decoding is sequential: reading frame k after frame k-1 costs one decode; a jump
 forward skips frames with ``grab``; a jump back reopens the file. Exact, with no
-reliance on the container's seek accuracy.
+reliance on the container's seek accuracy. Frames stream: one decoder and one frame are
+held, whatever the video's length. An unpickled copy (a Dask worker) opens its own decoder.
+A *forked* child cannot: OpenCV's decoder hangs when opened in a child forked after the
+parent used one (measured), so the local forking workers are not used for video masks
+(:meth:`studio.sequence.loader.Sequence.forks_safely`).
 """
 
 from __future__ import annotations
@@ -44,6 +48,9 @@ class VideoFrames:
         self.kind = self.path.suffix.lower().lstrip(".")
         self._cap = None
         self._next = 0
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_cap": None, "_next": 0}
 
     def _open(self):
         import cv2

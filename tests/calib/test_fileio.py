@@ -73,3 +73,40 @@ def test_an_output_folder_that_cannot_be_made_is_refused_before_any_work(tmp_pat
     assert check_output_dir(tmp_path / "new" / "out") == tmp_path / "new" / "out"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "done"]  # the check wrote nothing
     assert os_error_reason(OSError(30, "Read-only file system")) == "read-only file system"
+
+
+def test_an_interrupt_anywhere_in_an_atomic_write_leaves_no_temporary_file(tmp_path):
+    """Ctrl-C raises KeyboardInterrupt between two bytecodes, any two: raise it at each bytecode of
+    an atomic write in turn (what it calls included) and check that the folder holds the old or the
+    new file and nothing else. tempfile.mkstemp was such a gap: it made the file, then ran Python
+    before returning the name, and a Ctrl-C there left ``.INCOMPLETE.*.json`` behind (a flaky
+    tests/studio/test_faults.py on a busy machine)."""
+    import itertools
+    import sys
+
+    path = tmp_path / "INCOMPLETE.json"
+    write_text_atomic(path, "-1")
+    n, finished = 0, False
+    while not finished:
+        n, seen = n + 1, itertools.count(1)
+
+        def opcode(frame, event, arg):
+            if event == "opcode" and next(seen) == n:
+                raise KeyboardInterrupt  # an error in a trace function also removes it
+            return opcode
+
+        def call(frame, event, arg):
+            frame.f_trace_opcodes = True
+            return opcode
+
+        sys.settrace(call)
+        try:
+            write_text_atomic(path, str(n))
+            finished = True
+        except KeyboardInterrupt:
+            pass
+        finally:
+            sys.settrace(None)
+        assert [p.name for p in tmp_path.iterdir()] == [path.name], f"interrupt at bytecode {n}"
+        assert int(path.read_text()) <= n  # complete: an earlier write or this one
+    assert path.read_text() == str(n) and n > 100  # every bytecode was interrupted once, then it finished

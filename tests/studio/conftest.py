@@ -19,3 +19,21 @@ def tiny_synthetic(tmp_path_factory):
     cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
     ckpt = save_checkpoint(root / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
     return root / "seq", ckpt
+
+
+def tiny_process_args(seq, ckpt, out, *extra) -> list[str]:
+    """``studio process`` on the tiny synthetic sequence at test sizes: every stage, the report too."""
+    return ["process", str(seq), "--out", str(out), "--checkpoint", str(ckpt), "--resolution", "32",
+            "--preset", "tiny", "--samples", "1", "--width", "64", "--temporal", "median:window=3", *extra]
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny_synthetic, tmp_path_factory):
+    """(sequence, checkpoint, output folder): one complete serial ``studio process`` of ``tiny_synthetic``
+    (treat it as read-only: copy it to change it)."""
+    from studio.cli import main
+
+    seq, ckpt = tiny_synthetic
+    out = tmp_path_factory.mktemp("tiny_run") / "out"
+    assert main(tiny_process_args(seq, ckpt, out, "--workers", "1")) == 0
+    return seq, ckpt, out

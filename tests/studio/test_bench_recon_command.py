@@ -8,7 +8,7 @@ from studio.cli import main
 def test_recon_accuracy_scores_each_ring(tmp_path):
     out = tmp_path / "acc.json"
     args = ["bench", "recon-accuracy", "--out", str(out), "--characters", "makehuman:mh00:cmu_08_05_walk",
-            "--frames", "2", "--cameras", "4", "6", "--resolution", "40", "--lights", "2", "--size", "160x120",
+            "--frames", "2", "--cameras", "4", "6", "--resolution", "40", "--lights", "2", "--size", "96x72",
             "--texture-size", "48", "--keep", str(tmp_path / "seqs"), "--ring-seeds", "0", "1"]
     assert main(args) == 0
     doc = json.loads(out.read_text())

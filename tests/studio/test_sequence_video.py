@@ -71,3 +71,20 @@ def test_png_folder_is_preferred_over_video(tmp_path):
     seq = open_sequence(tmp_path)
     assert seq.mask_source("cam00") == "png"
     np.testing.assert_array_equal(seq.mask("cam00", 1), disc_mask(0, 1) > 0)
+
+
+
+def test_a_video_sequence_pickles_with_its_own_decoder(tmp_path):
+    """A Dask worker's unpickled copy decodes the same frames as the parent, whose decoder stays
+    where it was; a forked child cannot decode (OpenCV hangs), so forking is ruled out."""
+    import pickle
+
+    make_sequence(tmp_path)
+    to_videos(tmp_path)
+    seq = open_sequence(tmp_path)
+    np.testing.assert_array_equal(seq.mask("cam00", 1), disc_mask(0, 1) > 0)  # the decoder is open now
+    copy = pickle.loads(pickle.dumps(seq))
+    np.testing.assert_array_equal(copy.mask("cam00", 2), disc_mask(0, 2) > 0)
+    np.testing.assert_array_equal(copy.mask("cam00", 0), disc_mask(0, 0) > 0)
+    np.testing.assert_array_equal(seq.mask("cam00", 2), disc_mask(0, 2) > 0)
+    assert not seq.forks_safely(CAMS) and open_sequence(make_sequence(tmp_path / "png")).forks_safely(CAMS)
