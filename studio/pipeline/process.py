@@ -198,13 +198,13 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
     _write_scores(out, summary, timer, len(scene.frames))
     for key, value in summary["means"].items():
         info(f"  mean {key}: {value:.4f}")
-    side = SideBySide(scene, summary) if opts.report else None
+    side = None
     if opts.render:
         shadows = _frame_shadows(scene, hulls, preds, summary["best_temporal"])
         if summary["best_temporal"] is None:  # e.g. a single frame: nothing was smoothed
             render_cfg.variants = [v for v in render_cfg.variants if v != "temporal"]
-        run_render_stage(scene, render_cfg, shadows, out / "render", on_frame=side, cache=caches["render"],
-                         pool=pool)
+        run_render_stage(scene, render_cfg, shadows, out / "render", cache=caches["render"], pool=pool)
+        side = SideBySide(scene, summary, out / "render", render_cfg.variants, sorted(shadows))
         timer.lap("render")
         if opts.sweep:
             with watched():  # Cycles and Blender again: an interrupt ends the run at once (studio.interrupts)

@@ -12,8 +12,8 @@ receiver that neither shadow touches, and left out of the means).
 With a :class:`studio.pipeline.resume.FrameCache`, a frame whose inputs (:func:`frame_digest`:
 the renderer's set-up, the frame's hull and gobo textures, the plate's mask and RGB, the
 code) are an earlier record's is not rendered again, and no renderer is built when no frame
-needs one. The composites handed to ``on_frame`` and the masks' flicker between frames are
-read back from the written PNGs, computed or reused alike.
+needs one. The masks' flicker between frames is computed from the written mask PNGs, for
+computed and reused frames alike.
 """
 
 from __future__ import annotations
@@ -131,11 +131,10 @@ def build_shadow_scene(scene: Scene, cfg: RenderConfig, first: FrameShadows, mod
 
 
 def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShadows], out: Path,
-                     on_frame=None, cache: FrameCache | None = None, pool: FramePool | None = None) -> dict:
+                     cache: FrameCache | None = None, pool: FramePool | None = None) -> dict:
     """Render every frame of ``shadows`` (module docstring); returns the summary written to render.json.
 
-    ``on_frame(f, images)``, if given, receives each frame's composites (variant -> (H, W, 3) uint8),
-    e.g. for the videos, in frame order. ``cache``: reuse the matching records of an earlier run.
+    ``cache``: reuse the matching records of an earlier run.
     ``pool`` with a cluster: the frames render there, each worker building its renderer once.
     """
     check_render(scene, cfg)
@@ -160,7 +159,7 @@ def run_render_stage(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameSh
         build_s = _render_frames(scene, cfg, shadows, todo, out, records, digests, cache, pool or FramePool(1),
                                  setup.hex())
         info(f"render: scene built in {build_s:.2f} s")
-    _read_back(scene, cfg, frames, records, out, on_frame)
+    _scene_temporal(scene, cfg, frames, records, out)
     records = [records[f] for f in frames]
     summary = {"camera": scene.mono, "mode": cfg.mode, "image_size": list(camera.image_size),
                "quality": vars(cfg.quality),
@@ -258,18 +257,15 @@ def _render_task_of(f: int, scene: Scene, cfg: RenderConfig, first: FrameShadows
     return _render_task(f, scene, cfg, first, shadows[f], out, key)
 
 
-def _read_back(scene: Scene, cfg: RenderConfig, frames: list[int], records: dict, out: Path, on_frame) -> None:
-    """In frame order: each frame's composites to ``on_frame``, and the masks' flicker and temporal
-    error against the previous frame into its record (``"scene"``), from the written PNGs."""
+def _scene_temporal(scene: Scene, cfg: RenderConfig, frames: list[int], records: dict, out: Path) -> None:
+    """In frame order, the masks' flicker and temporal error against the previous frame into each
+    frame's record (``"scene"``), from the written mask PNGs."""
     import cv2
 
+    if not cfg.masks:
+        return
     prev = None
     for f in frames:
-        if on_frame is not None:
-            on_frame(f, {v: cv2.cvtColor(read_image(out / v / f"{f:06d}.png", cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
-                         for v in cfg.variants})
-        if not cfg.masks:
-            continue
         now = {s.name: {v: read_image(p, cv2.IMREAD_GRAYSCALE) > 127 for v in cfg.variants
                         if (p := out / "masks" / v / s.name / f"{f:06d}.png").is_file()} for s in scene.lights}
         records[f]["scene"] = {} if prev is None else {

@@ -1,7 +1,8 @@
 """The report stage: videos, charts and ``report.html`` from the stages' in-memory results.
 
 - ``video/side_by_side.mp4``: per frame, input (RGB or mask) | hull | CNN | CNN + best temporal
-  renders, each with its canonical IoU drawn on (:func:`SideBySide`, fed by the render stage);
+  renders, each with its canonical IoU drawn on (:class:`SideBySide`, from the render stage's composites,
+  read one frame at a time, so a long sequence's video costs no memory);
 - ``video/canonical.mp4``: per frame, the reference's canonical shadow and each method's,
   coloured by error against it (white both, red missed, cyan spurious);
 - ``charts/``: IoU over frames, flicker over frames, Dice by theta bin, speed against accuracy;
@@ -34,16 +35,27 @@ def _iou(row: dict, light: str, method: str, ref: str) -> str:
 
 
 class SideBySide:
-    """Collects the render stage's composites into side-by-side video frames (an ``on_frame`` sink)."""
+    """The side-by-side video of the render stage's composites (``render/<variant>/000000.png``)."""
 
     PANELS = (("hull", "hull"), ("canonical", "CNN"), ("temporal", "CNN+temporal"))
 
-    def __init__(self, scene: Scene, summary: dict):
-        self.scene, self.summary, self.frames = scene, summary, []
-        self.rows = {r["frame"]: r for r in summary["frames"]}
+    def __init__(self, scene: Scene, summary: dict, render_dir: Path, variants: list[str], frames: list[int]):
+        self.scene, self.summary, self.render_dir = scene, summary, Path(render_dir)
+        self.variants, self.frame_list = [v for v in variants if v != "none"], frames
 
-    def __call__(self, f: int, images: dict) -> None:
-        scene, row, ref = self.scene, self.rows.get(f, {}), reference_name(self.summary)
+    def _composites(self, f: int) -> dict[str, np.ndarray]:
+        import cv2
+
+        from studio.sequence.imagefile import read_image
+
+        return {v: cv2.cvtColor(read_image(self.render_dir / v / f"{f:06d}.png", cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+                for v in self.variants}
+
+    def strip(self, f: int) -> np.ndarray:
+        """Frame ``f``'s video frame: input | hull | CNN | CNN + temporal, labelled, with IoUs."""
+        images = self._composites(f)
+        rows = {r["frame"]: r for r in self.summary["frames"]}
+        scene, row, ref = self.scene, rows.get(f, {}), reference_name(self.summary)
         light = scene.light_names[0]
         rgb = scene.seq.image(scene.mono, f)
         first = rgb if rgb is not None else scene.seq.mask(scene.mono, f)
@@ -56,10 +68,12 @@ class SideBySide:
                 labels.append(label if variant != "temporal" else f"{label} ({best})")
                 texts.append(_iou(row, light, method, ref) if method else
                              (_iou(row, light, "hull", "truth") if ref == "truth" else ""))
-        self.frames.append(panel_strip(panels, labels, texts, corner=f"frame {f}", height=VIDEO_HEIGHT))
+        return panel_strip(panels, labels, texts, corner=f"frame {f}", height=VIDEO_HEIGHT)
 
     def write(self, path: Path) -> Path | None:
-        return write_video(path, self.frames, fps=self.scene.seq.fps) if self.frames else None
+        if not self.frame_list:
+            return None
+        return write_video(path, (self.strip(f) for f in self.frame_list), fps=self.scene.seq.fps)
 
 
 def canonical_video(scene: Scene, summary: dict, preds: dict[int, dict[str, Prediction]], refs: References,
