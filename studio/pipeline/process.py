@@ -48,7 +48,7 @@ from studio.pipeline.hull_stage import HullConfig, HullFrame, MeshFile, run_hull
 from studio.pipeline.parallel import FramePool
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
 from studio.pipeline.report_stage import REPORT_OUTPUTS, SideBySide, write_outputs
-from studio.pipeline.resume import CACHE, FrameCache
+from studio.pipeline.resume import CACHE, Digest, FrameCache, code_digest, digest_of_file, folder_digest
 from studio.pipeline.run_folder import RunFolder
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
 from studio.pipeline.scores import References, light_mean, reference_name, score_sequence, scores_csv
@@ -115,6 +115,10 @@ def run_process(opts: ProcessOptions) -> dict:
     :class:`studio.pipeline.run_folder.RunFolder`: complete, or marked incomplete.
     """
     folder = RunFolder(opts.out, opts.force, resumable="studio process")
+    folder.digest = inputs_digest(opts)
+    earlier = folder.unchanged(folder.digest)
+    if earlier is not None:
+        return _unchanged(folder, earlier)
     timer = _Timer()
     predictor = _load_predictor(opts.checkpoint)
     n = predictor.n if predictor else opts.hull.texture_size
@@ -167,6 +171,32 @@ def _remove_stale(out: Path, opts: ProcessOptions, scene: Scene, caches: dict[st
     for name in REPORT_OUTPUTS:  # sequence-level too: rebuilt whole, if asked for
         path = out / name
         shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
+
+
+def inputs_digest(opts: ProcessOptions) -> str:
+    """A digest of everything a run's outputs are a function of: every file of the sequence folder,
+    the calibration, the CNN weights, the options that change results, and the code. Equal digests
+    give equal outputs (every stage is deterministic), so a rerun with the same one redoes nothing."""
+    req = opts.scene
+    files = [req.seq_dir, req.cameras, opts.checkpoint or DEFAULT_WEIGHTS]
+    options = {k: v for k, v in vars(opts).items() if k not in ("out", "force", "workers", "scheduler")}
+    return Digest().add(code_digest(*RUN_CODE), options,
+                        [folder_digest(p, skip=[opts.out]) if p.is_dir() else digest_of_file(p)
+                         for p in map(Path, filter(None, files)) if p.exists()]).hex()
+
+
+RUN_CODE = ("calib", "recon", "temporal", "reports", "studio")
+
+
+def _unchanged(folder: RunFolder, run: dict) -> dict:
+    """The earlier run's summary, when its inputs are those of this run (nothing is redone or rewritten)."""
+    from calib.fileio import read_json
+
+    summary = read_json(folder.out / "scores.json")
+    n = len(summary.get("frames", []))
+    info(f"process: nothing changed since the run of {run.get('finished', '?')}: reused {n} of {n} frames "
+         f"(frames redone: none), no file rewritten; results in {folder.out}")
+    return summary
 
 
 def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str], render_cfg: RenderConfig,

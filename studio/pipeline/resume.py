@@ -77,6 +77,18 @@ def digest_of_file(path) -> str:
     return file_digest(str(Path(path).resolve()), st.st_size, st.st_mtime_ns)
 
 
+def folder_digest(root, skip=()) -> str:
+    """SHA-256 (hex) of every file below ``root`` (relative names and contents), leaving out the
+    folders in ``skip`` (e.g. an output folder inside it)."""
+    root, h = Path(root), hashlib.sha256()
+    skip = [Path(s).resolve() for s in skip]
+    for path in sorted(root.rglob("*")):
+        if not path.is_file() or any(path.resolve().is_relative_to(s) for s in skip):
+            continue
+        h.update(str(path.relative_to(root)).encode() + b"\0" + digest_of_file(path).encode())
+    return h.hexdigest()
+
+
 class Digest:
     """An incremental SHA-256 of values: ``Digest().add(stage_code, cameras, masks).hex()``.
 

@@ -95,6 +95,7 @@ class RunFolder:
         self.out = Path(out)
         self.signature = resumable
         self.reuse = bool(resumable) and not force and self.out.is_dir() and _is_earlier_run(self.out, resumable)
+        self.resumed_from = None
         if self.reuse:
             _check_not_running(self.out)
             self.resumed_from = unfinished(self.out)
@@ -108,6 +109,7 @@ class RunFolder:
                        "started": time.strftime("%Y-%m-%dT%H:%M:%S"), "output": str(self.out),
                        "signature": resumable, "stages_done": [], "stopped": None}
         self._remove_hook = None
+        self.digest: str | None = None  # the run's inputs digest, recorded in run.json at the end
 
     # ----- the run -------------------------------------------------------------------------
     def __enter__(self) -> Path:
@@ -186,11 +188,28 @@ class RunFolder:
                               f"(no {MARKER}); remove it")
         shutil.rmtree(self.work)
 
+    def unchanged(self, digest: str) -> dict | None:
+        """The earlier complete run's run.json if it was made from inputs with this ``digest`` and
+        every file it listed is still there (then there is nothing to redo); else None."""
+        if not self.reuse or self.resumed_from is not None:
+            return None
+        try:
+            run = read_json(self.out / RUN_FILE)
+        except InputError:
+            return None
+        if not isinstance(run, dict) or run.get("digest") != digest or not isinstance(run.get("files"), list):
+            return None
+        return run if all((self.out / f).is_file() for f in run["files"]) else None
+
     def _finish(self) -> None:
-        """Remove the marker; with a staging folder, swap it in for the earlier output."""
+        """Record the run (run.json: its signature, inputs digest and files), remove the marker; with a
+        staging folder, swap it in for the earlier output."""
         if self.signature:
+            files = sorted(str(p.relative_to(self.work)) for p in self.work.rglob("*")
+                           if p.is_file() and p.name not in (MARKER, RUN_FILE))
             write_json_atomic(self.work / RUN_FILE, {"signature": self.signature, "command": self.status["command"],
-                                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}, force=True)
+                                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%S"),
+                                                     "digest": self.digest, "files": files}, force=True)
         (self.work / MARKER).unlink()
         if self.work != self.out:
             replace_folder(self.work, self.out)

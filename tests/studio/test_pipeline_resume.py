@@ -28,8 +28,24 @@ def _copy(run, tmp_path):
     return seq, ckpt, tmp_path / "out"
 
 
-def test_a_rerun_with_nothing_changed_redoes_no_frame_and_changes_no_result(tiny_run, tmp_path, capsys):
+def _snapshot(folder):
+    return {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in folder.rglob("*") if p.is_file()}
+
+
+def test_a_rerun_with_nothing_changed_redoes_nothing_and_rewrites_nothing(tiny_run, tmp_path, capsys):
     seq, ckpt, out = _copy(tiny_run, tmp_path)
+    before = _snapshot(out)
+    capsys.readouterr()
+    assert main(tiny_process_args(seq, ckpt, out, "--workers", "2")) == 0  # how it runs is not what it gives
+    err = " ".join(capsys.readouterr().err.split())
+    assert "nothing changed since the run of" in err and "reused 3 of 3 frames" in err
+    assert _snapshot(out) == before
+
+
+def test_a_rerun_rebuilds_what_is_missing_from_the_per_frame_records(tiny_run, tmp_path, capsys):
+    seq, ckpt, out = _copy(tiny_run, tmp_path)
+    (out / "report.html").unlink()
+    (out / "video" / "side_by_side.mp4").unlink()
     capsys.readouterr()
     assert main(tiny_process_args(seq, ckpt, out)) == 0
     err = capsys.readouterr().err
