@@ -219,7 +219,8 @@ def run_hull_stage(scene: Scene, cfg: HullConfig, out: Path | None = None, worke
     cached = cache is not None and out is not None
     plan = plan_hull(scene, cfg)
     frames, skipped, todo, digests = {}, [], [], {}
-    for f in scene.frames:
+    for f in progress(scene.frames, total=len(scene.frames), description="digests of the frames' inputs") \
+            if cached else scene.frames:
         got = None
         if cached:
             digests[f] = frame_digest(scene, plan, f)
