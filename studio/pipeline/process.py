@@ -146,11 +146,10 @@ PER_FRAME_STAGES = ("recon", "cnn", "render")  # each writes OUT/<stage>/ and ke
 
 
 def _say_reused(caches: dict[str, FrameCache], n_frames: int, reuse: bool) -> None:
-    if reuse:
-        parts = [f"{c.stage} {c.reused}" for c in caches.values() if c.reused or c.computed]
-        info(f"process: reused {min((c.reused for c in caches.values() if c.reused or c.computed), default=0)} "
-             f"of {n_frames} frames from the earlier run ({', '.join(parts)}; frames redone: "
-             f"{', '.join(f'{c.stage} {c.computed}' for c in caches.values() if c.reused or c.computed)})")
+    used = [c for c in caches.values() if c.reused or c.computed]
+    if reuse and used:
+        info(f"process: frames reused from the earlier run: {', '.join(f'{c.stage} {c.reused} of {n_frames}' for c in used)}"
+             f" (frames redone: {', '.join(f'{c.stage} {c.computed}' for c in used)})")
 
 
 def _remove_stale(out: Path, opts: ProcessOptions, scene: Scene, caches: dict[str, FrameCache], specs,

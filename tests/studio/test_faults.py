@@ -283,7 +283,8 @@ def test_an_interrupted_force_run_leaves_the_earlier_output_as_it_was(tiny, tmp_
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
     capsys.readouterr()
     assert main(args) == 0  # without --force: the run is updated in place, every frame reused
-    assert "reused 2 of 2 frames" in capsys.readouterr().err.replace("\n", " ")
+    err = " ".join(capsys.readouterr().err.split())
+    assert "nothing changed since the run of" in err and "reused 2 of 2 frames" in err
 
 
 def test_an_unfinished_run_is_named_as_such(tiny, tmp_path, capsys):

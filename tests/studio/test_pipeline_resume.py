@@ -48,8 +48,8 @@ def test_a_rerun_rebuilds_what_is_missing_from_the_per_frame_records(tiny_run, t
     (out / "video" / "side_by_side.mp4").unlink()
     capsys.readouterr()
     assert main(tiny_process_args(seq, ckpt, out)) == 0
-    err = capsys.readouterr().err
-    assert "reused 3 of 3 frames" in " ".join(err.split())
+    err = " ".join(capsys.readouterr().err.split())
+    assert "frames reused from the earlier run: recon 3 of 3, cnn 3 of 3, render 3 of 3" in err
     assert _redone(err) == {"recon": 0, "cnn": 0, "render": 0}
     assert differences(tiny_run[2], out) == []
     assert (out / "video" / "side_by_side.mp4").read_bytes() == (tiny_run[2] / "video" / "side_by_side.mp4").read_bytes()
