@@ -69,10 +69,17 @@ def atomic_path(path, force: bool = True):
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp", dir=path.parent)
-        IN_FLIGHT.add(tmp)
-        os.close(fd)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the usual permissions
+        while tmp is None:
+            # the name is chosen, and put in IN_FLIGHT, before the file exists, so an interrupt at any
+            # point after its creation finds it named (tempfile.mkstemp returns the name after some
+            # Python code, where Ctrl-C in a loop of writes left the file behind once in 12 tries)
+            tmp = str(path.parent / f".{path.stem}.{os.urandom(5).hex()}{path.suffix or '.tmp'}")
+            IN_FLIGHT.add(tmp)
+            try:  # 0666 less the umask: the usual permissions
+                os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666))
+            except FileExistsError:  # someone else's file: not ours to remove
+                IN_FLIGHT.discard(tmp)
+                tmp = None
         yield Path(tmp)
         os.replace(tmp, path)
     except BaseException as e:
@@ -97,12 +104,6 @@ def replace_folder(new, out) -> Path:
     else:
         os.replace(new, out)
     return out
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def read_json(path, what: str = "file"):
