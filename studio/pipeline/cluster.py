@@ -26,6 +26,7 @@ from typing import Any
 
 from calib.errors import InputError
 from studio.console import info
+from studio.pipeline.parallel import cpu_workers
 
 CONNECT_TIMEOUT_S = 10
 
@@ -62,8 +63,6 @@ def cluster_client(spec: str | None, workers: int = 0):
     distributed = _distributed()
     where, n = parse_scheduler(spec)
     if where == "local":
-        from studio.pipeline.parallel import cpu_workers
-
         n = n or cpu_workers(1 << 30, workers)
         with _spawnable_path(), distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                       silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:

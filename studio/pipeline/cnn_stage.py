@@ -25,7 +25,8 @@ from calib.virtual import CanonicalFrame
 from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
 from studio.console import progress
-from studio.pipeline.parallel import FramePool, per_process
+from studio.pipeline.parallel import per_process
+from studio.pipeline.pool import FramePool
 from studio.pipeline.resume import STAGE_CODE, Digest, FrameCache, code_digest, digest_of_file
 from studio.pipeline.scene import Scene
 

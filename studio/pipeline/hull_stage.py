@@ -38,7 +38,7 @@ from recon.resolution import DECIMATION_SLACK, Resolution, choose_resolution
 from recon.shadow import canonical_shadow
 from recon.subject import subject_root
 from studio.console import info, progress, warn
-from studio.pipeline.parallel import FramePool
+from studio.pipeline.pool import FramePool
 from studio.pipeline.plausible import full_masks, warn_full_masks
 from studio.pipeline.resume import STAGE_CODE, Digest, FrameCache, code_digest
 from studio.pipeline.scene import COARSE, Scene

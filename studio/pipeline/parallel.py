@@ -19,11 +19,8 @@ A worker's exception comes back to the parent and is raised there. Results arriv
 order with their frame; callers sort them, so the outputs do not depend on the order (the same
 function runs on the same inputs either way).
 
-:class:`FramePool` is what the stages are given: these local workers, or a Dask cluster
-(:mod:`studio.pipeline.cluster`, ``--scheduler``). Locally only the hull stage forks (the CNN
-is 17 ms a frame, and torch and Blender are not safe to fork, while a Cycles render already
-uses every core); on a cluster every per-frame stage maps over it. :func:`per_process` keeps
-the state a process builds once for many frames (a worker's renderer, its CNN weights).
+:func:`per_process` keeps the state a process builds once for many frames (a worker's
+renderer, its CNN weights), here or on a cluster worker (:mod:`studio.pipeline.pool`).
 """
 
 from __future__ import annotations
@@ -34,7 +31,6 @@ import select
 import signal
 import time
 from collections.abc import Callable, Hashable, Iterable, Iterator
-from dataclasses import dataclass
 from typing import Any
 
 from calib.errors import InputError
@@ -42,33 +38,6 @@ from studio.interrupts import forking, worker_signals
 
 _STATE: dict[str, Any] = {}  # what the forked workers inherit: the function and its shared arguments
 GRACE_S = 0.5  # how long stopped workers get to leave on SIGTERM before SIGKILL
-
-
-@dataclass
-class FramePool:
-    """Where a stage's frames run. Attributes: workers: local processes for the forking stages
-    (0: one per CPU core); client: a ``dask.distributed.Client``, whose cluster then runs every
-    per-frame stage instead (None: local)."""
-
-    workers: int = 0
-    client: Any = None
-
-    def size(self, n_items: int, forks: bool = True) -> int:
-        """How many processes ``n_items`` frames of a stage run in (``forks``: whether it forks locally)."""
-        if self.client is not None:
-            from studio.pipeline.cluster import cluster_size
-
-            return max(1, min(cluster_size(self.client), n_items))
-        return cpu_workers(n_items, self.workers) if forks else 1
-
-    def map(self, fn: Callable, items: Iterable[int], args: tuple = (), forks: bool = True) -> Iterator[tuple[int, Any]]:
-        """``(item, fn(item, *args))`` for every item, in completion order: on the cluster; else in
-        forked workers (``forks``) or here, in order. On a cluster ``fn`` and ``args`` must pickle."""
-        if self.client is not None:
-            from studio.pipeline.cluster import map_on_cluster
-
-            return map_on_cluster(self.client, fn, items, args)
-        return map_frames(fn, items, args, self.workers if forks else 1)
 
 
 _PER_PROCESS: dict[Hashable, tuple[Hashable, Any]] = {}

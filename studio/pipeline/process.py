@@ -45,7 +45,7 @@ from studio.interrupts import watched
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.cluster import cluster_client
 from studio.pipeline.hull_stage import HullConfig, HullFrame, MeshFile, run_hull_stage
-from studio.pipeline.parallel import FramePool
+from studio.pipeline.pool import FramePool
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
 from studio.pipeline.report_stage import REPORT_OUTPUTS, SideBySide, write_outputs
 from studio.pipeline.resume import CACHE, Digest, FrameCache, code_digest, digest_of_file, folder_digest
@@ -162,7 +162,8 @@ def _remove_stale(out: Path, opts: ProcessOptions, scene: Scene, caches: dict[st
     ran = {"recon": True, "cnn": cnn, "render": opts.render}
     for stage, cache in caches.items():
         if ran[stage]:
-            cache.prune(scene.frames)
+            if stage != "render":  # the render stage prunes to the frames it renders
+                cache.prune(scene.frames)
         else:
             for path in (out / stage, out / CACHE / stage):
                 shutil.rmtree(path, ignore_errors=True)
@@ -232,6 +233,7 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
         shadows = _frame_shadows(scene, hulls, preds, summary["best_temporal"])
         if summary["best_temporal"] is None:  # e.g. a single frame: nothing was smoothed
             render_cfg.variants = [v for v in render_cfg.variants if v != "temporal"]
+        caches["render"].prune(shadows)  # e.g. a frame that no longer gives a hull
         run_render_stage(scene, render_cfg, shadows, out / "render", cache=caches["render"], pool=pool)
         side = SideBySide(scene, summary, out / "render", render_cfg.variants, sorted(shadows))
         timer.lap("render")

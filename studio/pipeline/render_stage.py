@@ -32,7 +32,8 @@ from calib.virtual import CanonicalFrame
 from reports.metrics import defined_mean, iou
 from studio.console import info, progress
 from studio.interrupts import import_quietly, watched
-from studio.pipeline.parallel import FramePool, drop_per_process, per_process
+from studio.pipeline.parallel import drop_per_process, per_process
+from studio.pipeline.pool import FramePool
 from studio.pipeline.resume import STAGE_CODE, Digest, FrameCache, code_digest, digest_of_file
 from studio.pipeline.scene import Scene
 from studio.render import shadow_masks as sm
