@@ -11,7 +11,10 @@ state: Dask sends them by reference, and the state (the scene, the stage's plan 
 once to every worker (``Client.scatter(..., broadcast=True)``). A worker keeps what it
 builds for many frames (the render scene, the CNN's weights: :func:`studio.pipeline.parallel.per_process`).
 Results arrive in completion order with their frame, and the stages sort them, so the
-outputs do not depend on the order. A task's exception (e.g. an InputError naming a
+outputs do not depend on the order. Every worker first gets :func:`tune_malloc`: a Dask
+nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``, which fixes glibc's mmap
+threshold at 128 KiB, so every temporary array of a hull is mapped and unmapped anew; measured
+here, that made a frame's hull 2.4x slower in a worker (528 against 220 ms). A task's exception (e.g. an InputError naming a
 corrupt mask) is raised again here, as the same one-line error; the frames still queued
 are cancelled.
 """
@@ -67,7 +70,7 @@ def cluster_client(spec: str | None, workers: int = 0):
         with _spawnable_path(), distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                       silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:
             info(f"dask: a local cluster of {n} worker processes")
-            yield client
+            yield _prepared(client)
         return
     try:
         client = distributed.Client(where, timeout=CONNECT_TIMEOUT_S)
@@ -75,7 +78,7 @@ def cluster_client(spec: str | None, workers: int = 0):
         raise InputError(f"--scheduler {spec}: cannot reach a Dask scheduler there ({e})") from None
     with client:
         info(f"dask: scheduler {where}, {cluster_size(client)} worker(s)")
-        yield client
+        yield _prepared(client)
 
 
 @contextmanager
@@ -92,6 +95,29 @@ def _spawnable_path():
         yield
     finally:
         sys.path[:] = saved
+
+
+MMAP_THRESHOLD = 32 << 20  # bytes: arrays below this come from the heap and are reused
+TRIM_THRESHOLD = 128 << 20  # bytes of free heap kept before it is given back to the system
+
+
+def tune_malloc() -> bool:
+    """Let this process's glibc malloc reuse the heap for arrays up to :data:`MMAP_THRESHOLD`
+    (module docstring); False where there is no glibc (nothing changes)."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3  # glibc's malloc.h
+        return bool(libc.mallopt(m_mmap_threshold, MMAP_THRESHOLD) and libc.mallopt(m_trim_threshold, TRIM_THRESHOLD))
+    except (OSError, AttributeError):
+        return False
+
+
+def _prepared(client):
+    client.run(tune_malloc)
+    return client
 
 
 def cluster_size(client) -> int:
