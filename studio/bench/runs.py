@@ -105,8 +105,16 @@ def redone(err: str) -> dict[str, int] | None:
 
 
 def _stages(out: Path) -> dict:
-    timings = json.loads((out / "scores.json").read_text())["timings"]
-    return {"stages_s": timings["stages_s"], "per_frame_s": timings["per_frame_s"]}
+    """The run's stage seconds, seconds per frame per stage, and the per-frame work alone: each
+    stage's seconds per frame without the render's one-off scene build (render.json)."""
+    scores = json.loads((out / "scores.json").read_text())
+    timings, n = scores["timings"], max(len(scores["frames"]), 1)
+    render = out / "render" / "render.json"
+    build = json.loads(render.read_text())["build_seconds"] if render.is_file() else 0.0
+    work = {k: round((v - (build if k == "render" else 0.0)) / n, 4) for k, v in timings["stages_s"].items()
+            if k != "scene"}
+    return {"stages_s": timings["stages_s"], "per_frame_s": timings["per_frame_s"], "render_build_s": build,
+            "per_frame_work_s": work}
 
 
 def _checked(name: str, r: dict) -> dict:
@@ -156,7 +164,8 @@ def interrupted(seq: Path, work: Path, extra: list[str], n_frames: int) -> dict:
 
 def scaling(seqs: list[Path], work: Path, extra: list[str], first: dict, n_first: int) -> list[dict]:
     rows = [{"sequence": "first", "frames": n_first, "s_per_frame": round(first["wall_s"] / n_first, 4),
-             "peak_mb": first["peak_mb"]}]
+             "peak_mb": first["peak_mb"], **{k: first[k] for k in ("stages_s", "per_frame_s", "render_build_s",
+                                                                    "per_frame_work_s")}}]
     for i, seq in enumerate(seqs):
         out = work / f"scaling{i}"
         n = _frame_count(seq)
@@ -167,6 +176,8 @@ def scaling(seqs: list[Path], work: Path, extra: list[str], first: dict, n_first
         shutil.rmtree(out, ignore_errors=True)
     for r in rows[1:]:
         r["s_per_frame_ratio"] = round(r["s_per_frame"] / rows[0]["s_per_frame"], 3)
+        w0, w = rows[0]["per_frame_work_s"], r["per_frame_work_s"]
+        r["work_per_frame_ratio"] = round(sum(w.values()) / sum(w0.values()), 3)
         r["peak_mb_growth"] = round(r["peak_mb"] / rows[0]["peak_mb"] - 1, 3)
     return rows
 
@@ -210,7 +221,8 @@ def _say(results: dict) -> None:
     info(f"interrupted with {it['hull_records_before']} hulls recorded; continued: redone {it['redone']}; "
          f"{'identical to serial' if not it['differences_from_serial'] else it['differences_from_serial']}")
     for r in results["scaling"][1:]:
-        info(f"scaling: {r['frames']} frames: {r['s_per_frame']:.3f} s/frame ({r['s_per_frame_ratio']:.2f}x), "
+        info(f"scaling: {r['frames']} frames: {r['s_per_frame']:.3f} s/frame wall ({r['s_per_frame_ratio']:.2f}x), "
+             f"per-frame work {sum(r['per_frame_work_s'].values()):.3f} s ({r['work_per_frame_ratio']:.2f}x), "
              f"peak {r['peak_mb']:.0f} MB ({100 * r['peak_mb_growth']:+.0f}%)")
 
 
@@ -232,9 +244,13 @@ def chart(results: dict, png: Path) -> None:
     a.set_title("studio process: serial, forked workers, Dask LocalCluster")
     a.legend(fontsize=7)
     rows = results["scaling"]
-    b.plot([r["frames"] for r in rows], [r["s_per_frame"] for r in rows], "o-", label="s / frame (wall)")
+    frames = [r["frames"] for r in rows]
+    b.plot(frames, [r["s_per_frame"] for r in rows], "o:", color="grey", label="wall / frames (with start-up)")
+    for st in rows[0]["per_frame_work_s"]:
+        b.plot(frames, [r["per_frame_work_s"].get(st, 0.0) for r in rows], "o-", label=f"{st} per frame")
+    b.legend(fontsize=7, loc="upper center")
     b.set_xlabel("frames")
-    b.set_ylabel("seconds per frame")
+    b.set_ylabel("seconds per frame (render without its one-off build)")
     b2 = b.twinx()
     b2.plot([r["frames"] for r in rows], [r["peak_mb"] for r in rows], "s--", color="C3", label="peak MB")
     b2.set_ylabel("peak memory (MB)")
