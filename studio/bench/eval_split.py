@@ -19,7 +19,7 @@ from reports.metrics import PAPER_THRESHOLDS, binned_mean, mask_scores, root_err
 from studio.canonical.baseline_planar import planar_shadow
 from studio.canonical.checkpoint import load_model
 from studio.canonical.data import dataset_config, entry_camera, entry_frame, inflated_split, load_split, unpack_masks
-from studio.canonical.inputs import batch_inputs, to_occupancy
+from studio.canonical.inputs import batch_inputs, forward
 from studio.canonical.prior import attach_priors
 from studio.console import info, progress
 
@@ -28,17 +28,15 @@ METHODS = ("cnn", "baseline_a", "baseline_b")
 
 
 def predict_split(model, split, idx, variant: str, batch_size: int = 16, device: str = "cpu",
-                  prior: bool = False) -> np.ndarray:
-    """(K, N, N) float32 occupancy predicted by ``model`` for entries ``idx``."""
-    import torch
-
+                  prior: bool = False, flip: bool = False) -> np.ndarray:
+    """(K, N, N) float32 occupancy predicted by ``model`` for entries ``idx`` (``flip``: with
+    horizontal-flip test-time averaging, :func:`studio.canonical.inputs.forward`)."""
     out = []
     model.eval()
     batches = [idx[s:s + batch_size] for s in range(0, len(idx), batch_size)]
-    with torch.no_grad():
-        for b in progress(batches, total=len(batches), description="CNN"):
-            x, _ = batch_inputs(split, b, variant, prior=prior)
-            out.append(to_occupancy(model(torch.from_numpy(x).to(device)).cpu().numpy()[:, 0]))
+    for b in progress(batches, total=len(batches), description="CNN"):
+        x, _ = batch_inputs(split, b, variant, prior=prior)
+        out.append(forward(model, x, device, flip))
     return np.concatenate(out)
 
 
@@ -103,7 +101,7 @@ def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8)
 
 
 def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, batch_size: int = 16,
-             device: str = "cpu") -> tuple[dict, dict[str, np.ndarray], np.ndarray, object]:
+             device: str = "cpu", flip: bool = False) -> tuple[dict, dict[str, np.ndarray], np.ndarray, object]:
     """Score the CNN in ``checkpoint`` and baselines (a) and (b) on a split; returns (result, preds, idx, split)."""
     split = load_split(data_root, split_name)
     pad = float(dataset_config(data_root)["pad"])
@@ -113,7 +111,7 @@ def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, ba
     idx = np.arange(len(split)) if not limit else np.arange(min(limit, len(split)))
     if cfg.prior:
         attach_priors(split, pad)
-    preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device, cfg.prior),
+    preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device, cfg.prior, flip),
              "baseline_a": baseline_split(split, idx, pad),
              "baseline_b": inflated_split(split, idx, pad)}
     ref = split.masks("shadow", idx)
@@ -122,7 +120,7 @@ def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, ba
     err = root_errors(a["g"][idx], a["h"][idx], a["g_true"][idx], a["h_true"][idx])  # the dataset's floor: z = 0
     result["subject"] = {k: summarize(v) for k, v in err.items()}
     result.update({"checkpoint": str(checkpoint), "data": str(data_root), "split": split_name,
-                   "model": cfg.to_dict()})
+                   "model": cfg.to_dict(), "flip_average": flip})
     return result, preds, idx, split
 
 
@@ -134,7 +132,7 @@ def set_torch_threads(threads: int) -> None:
 
 
 def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, batch_size: int = 16,
-                   device: str = "cpu", threads: int = 2, force: bool = False) -> dict:
+                   device: str = "cpu", threads: int = 2, force: bool = False, flip: bool = False) -> dict:
     """``studio eval`` on a dataset split: eval.json, eval.md, theta_dice.png and examples.png in ``out``."""
     set_torch_threads(threads)
     out = Path(out)
@@ -142,7 +140,7 @@ def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, b
                                       ("chart", "theta_dice.png"), ("grid", "examples.png")]}
     for p in paths.values():
         check_writable(p, force)
-    result, preds, idx, split_data = evaluate(checkpoint, data, split, limit, batch_size, device)
+    result, preds, idx, split_data = evaluate(checkpoint, data, split, limit, batch_size, device, flip)
     table = markdown_table(result)
     subj = result["subject"]
     table += (f"\nSubject from one camera: g error {subj['g_err_cm']['mean']:.1f} ± "

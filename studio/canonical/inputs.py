@@ -23,6 +23,21 @@ def to_occupancy(y) -> np.ndarray:
     return np.clip((np.asarray(y, np.float32) + 1.0) * 0.5, 0.0, 1.0)
 
 
+def forward(model, x: np.ndarray, device: str = "cpu", flip: bool = False) -> np.ndarray:
+    """(B, C, N, N) float32 canonical inputs -> (B, N, N) float32 occupancy in [0, 1].
+
+    ``flip``: horizontal-flip test-time averaging. The mirrored inputs are predicted too (the
+    mask mirrors, and so does the illumination map's longitude, which grows with the column),
+    mirrored back, and the two occupancies averaged, at twice the cost.
+    """
+    import torch
+
+    xs = np.concatenate([x, x[..., ::-1]]) if flip else x
+    with torch.no_grad():
+        y = to_occupancy(model(torch.from_numpy(np.ascontiguousarray(xs)).to(device)).cpu().numpy()[:, 0])
+    return 0.5 * (y[:len(x)] + y[len(x):, :, ::-1]) if flip else y
+
+
 def batch_inputs(split, idx, variant: str = "light", flip=None, prior: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Entries ``idx`` of a :class:`studio.canonical.data.Split` -> ((B, C, N, N) inputs, (B, 1, N, N) targets).
 

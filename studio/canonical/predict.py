@@ -18,7 +18,7 @@ from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.canonicalize import canonical_mask, estimate_subject
 from studio.canonical.checkpoint import load_model
 from studio.canonical.illumination import light_geometry, n_channels
-from studio.canonical.inputs import live_inputs, to_occupancy
+from studio.canonical.inputs import forward, live_inputs
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "shadow_cnn_128.pt"
@@ -54,15 +54,18 @@ def _stored_pad(blob: dict, path: Path, default: float) -> float:
 
 
 class ShadowPredictor:
-    """A loaded CNN; ``predict`` canonicalises a mask and predicts the shadow for each light."""
+    """A loaded CNN; ``predict`` canonicalises a mask and predicts the shadow for each light.
 
-    def __init__(self, checkpoint=None, device: str = "cpu", pad: float = DEFAULT_PAD):
+    ``flip``: horizontal-flip test-time averaging (:func:`studio.canonical.inputs.forward`).
+    """
+
+    def __init__(self, checkpoint=None, device: str = "cpu", pad: float = DEFAULT_PAD, flip: bool = False):
         path = Path(checkpoint) if checkpoint else DEFAULT_WEIGHTS
         if not path.is_file():
             raise InputError(f"{path}: CNN weights not found" + (
                 "" if checkpoint else " (the shipped model is missing; pass --checkpoint)"))
         self.model, self.cfg, blob = load_model(path, device=device)
-        self.device, self.pad, self.path = device, _stored_pad(blob, path, pad), path
+        self.device, self.pad, self.path, self.flip = device, _stored_pad(blob, path, pad), path, flip
         wanted = 1 + n_channels(self.cfg.illumination) + self.cfg.prior
         if self.cfg.in_channels != wanted:
             raise InputError(f"{path}: the model reads {self.cfg.in_channels} input channels, but its "
@@ -79,8 +82,6 @@ class ShadowPredictor:
         The canonical frame comes from the mask's own g and h (``estimate_subject``), or is
         ``frame`` when given (e.g. a smoothed root track); its N and pad must be the model's.
         """
-        import torch
-
         floor = floor or Plane.floor()
         if frame is None:
             est = estimate_subject(mask, camera, floor, up, source=source)
@@ -93,9 +94,8 @@ class ShadowPredictor:
         geoms = [light_geometry(L, camera.center, frame.center, frame.up) for L in lights]
         priors = [self._prior(canon, camera, frame, L) for L in lights]
         x = np.stack([live_inputs(canon >= 0.5, g, self.n, self.cfg.illumination, p) for g, p in zip(geoms, priors)])
-        with torch.no_grad():
-            y = self.model(torch.from_numpy(x).to(self.device)).cpu().numpy()[:, 0]
-        return CanonicalPrediction(frame, canon, to_occupancy(y), lights,
+        y = forward(self.model, x, self.device, self.flip)
+        return CanonicalPrediction(frame, canon, y, lights,
                                    np.array([g.theta for g in geoms]))
 
     def _prior(self, canon, camera: Camera, frame: CanonicalFrame, light):

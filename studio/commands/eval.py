@@ -24,6 +24,8 @@ class EvalConfig:
     batch_size: int = arg("inference batch size", default=16)
     device: str = arg("torch device", default="cpu")
     threads: int = arg("CPU threads for torch", default=2)
+    flip_average: bool = arg("dataset split: horizontal-flip test-time averaging for the CNN (twice the cost)",
+                             default=False)
     force: bool = arg("overwrite existing outputs", default=False)
 
 
@@ -35,7 +37,7 @@ def run(cfg: EvalConfig) -> dict:
         return run_eval_sequence(cfg.checkpoint, cfg.data, cfg.out, cfg.cameras or None, cfg.lights,
                                  limit=cfg.limit, device=cfg.device, threads=cfg.threads, force=cfg.force)
     return run_eval_split(cfg.checkpoint, cfg.data, cfg.out, cfg.split, cfg.limit, cfg.batch_size, cfg.device,
-                          threads=cfg.threads, force=cfg.force)
+                          threads=cfg.threads, force=cfg.force, flip=cfg.flip_average)
 
 
 COMMANDS = [Command(("eval",), EvalConfig, run, help="score the CNN and baselines (a) and (b) on a dataset split or sequence")]

@@ -23,6 +23,7 @@ class ProcessConfig:
     units: Literal["m", "dm", "cm", "mm"] | None = arg("the calibration's length unit "
                                                        "(default: calib.json's 'units', else m)", default=None)
     checkpoint: Path | None = arg("CNN checkpoint (default: the shipped weights)", default=None)
+    flip_average: bool = arg("horizontal-flip test-time averaging for the CNN (twice its cost)", default=False)
     temporal: list[str] = arg("temporal smoothing of the CNN's shadows, each scored: none, ema[:alpha=0.5], "
                               "median[:window=5], flow[:window=5,sigma=1.5] (several may be given)",
                               default_factory=lambda: ["none"])
@@ -60,7 +61,8 @@ def run_process_command(cfg: ProcessConfig) -> None:
                            lights=parse_lights(cfg.lights), frames=cfg.frames, units=cfg.units, outside=cfg.outside)
     run_process(ProcessOptions(scene=request, out=Path(out), hull=HullConfig(resolution=cfg.resolution,
                                                                              outside=cfg.outside),
-                               checkpoint=cfg.checkpoint, temporal=cfg.temporal, render=cfg.render,
+                               checkpoint=cfg.checkpoint, flip_average=cfg.flip_average, temporal=cfg.temporal,
+                               render=cfg.render,
                                report=cfg.report, render_mode=cfg.render_mode, sweep=cfg.sweep, preset=cfg.preset,
                                width=cfg.width, samples=cfg.samples, workers=cfg.workers,
                                scheduler=cfg.scheduler, force=cfg.force))

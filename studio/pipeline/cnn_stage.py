@@ -86,7 +86,7 @@ def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: Frame
             results[f] = got
     todo = [f for f in scene.frames if f not in results]
     pool = pool or FramePool(1)
-    source = predictor if pool.client is None else predictor.path  # a worker loads the weights itself
+    source = predictor if pool.client is None else (str(predictor.path), predictor.flip)  # a worker loads them
     done = pool.map(_predict_frame, todo, (scene, source, out), forks=False)
     for f, (preds, files) in progress(done, total=len(todo), description=f"CNN shadows ({scene.mono})"):
         results[f] = preds
@@ -100,18 +100,19 @@ def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: Frame
 
 def _predict_frame(f: int, scene: Scene, predictor, out: Path | None) -> tuple[dict[str, Prediction], list[Path]]:
     """Frame ``f``'s predictions (:func:`cnn_frame`) and the CNN textures written to ``out``.
-    ``predictor``: a loaded predictor, or the checkpoint's path (loaded once per process)."""
-    if isinstance(predictor, (str, Path)):
+    ``predictor``: a loaded predictor, or (checkpoint path, flip) to load once per process."""
+    if isinstance(predictor, tuple):
         from studio.canonical.predict import ShadowPredictor
 
-        predictor = per_process("cnn", str(predictor), lambda: ShadowPredictor(predictor))
+        path, flip = predictor
+        predictor = per_process("cnn", (path, flip), lambda: ShadowPredictor(path, flip=flip))
     preds = cnn_frame(scene, predictor, f)
     return preds, (write_textures(scene, out, f, preds["cnn"]) if out is not None else [])
 
 
 def frame_digest(scene: Scene, predictor, f: int) -> str:
     """The digest of everything frame ``f``'s predictions depend on (:mod:`studio.pipeline.resume`)."""
-    return Digest().add(code_digest(*STAGE_CODE["cnn"]), digest_of_file(predictor.path), predictor.pad,
+    return Digest().add(code_digest(*STAGE_CODE["cnn"]), digest_of_file(predictor.path), predictor.pad, predictor.flip,
                         scene.seq.rig[scene.mono], scene.seq.mask(scene.mono, f), scene.floor, scene.up,
                         scene.light_names, scene.light_positions).hex()
 

@@ -68,6 +68,7 @@ class ProcessOptions:
     out: Path
     hull: HullConfig = field(default_factory=HullConfig)
     checkpoint: Path | None = None
+    flip_average: bool = False
     temporal: list[str] = field(default_factory=lambda: ["none"])
     render: bool = True
     render_mode: str = "cycles"
@@ -81,11 +82,11 @@ class ProcessOptions:
     force: bool = False
 
 
-def _load_predictor(checkpoint):
+def _load_predictor(checkpoint, flip: bool = False):
     if checkpoint is None and not DEFAULT_WEIGHTS.is_file():
         warn(f"no shipped CNN weights at {DEFAULT_WEIGHTS}: the CNN stage is skipped (pass --checkpoint)")
         return None
-    return ShadowPredictor(checkpoint)
+    return ShadowPredictor(checkpoint, flip=flip)
 
 
 class _Timer:
@@ -120,7 +121,7 @@ def run_process(opts: ProcessOptions) -> dict:
     if earlier is not None:
         return _unchanged(folder, earlier)
     timer = _Timer()
-    predictor = _load_predictor(opts.checkpoint)
+    predictor = _load_predictor(opts.checkpoint, opts.flip_average)
     n = predictor.n if predictor else opts.hull.texture_size
     specs = parse_specs(opts.temporal)
     scene = build_scene(opts.scene)
@@ -252,7 +253,8 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
 
 def _settings(opts: ProcessOptions, render_cfg: RenderConfig, specs: list[str]) -> dict:
     return {"voxel grid R": opts.hull.resolution, "outside": opts.hull.outside,
-            "checkpoint": str(opts.checkpoint or DEFAULT_WEIGHTS), "temporal": ", ".join(specs) or "none",
+            "checkpoint": str(opts.checkpoint or DEFAULT_WEIGHTS), "CNN flip averaging": opts.flip_average,
+            "temporal": ", ".join(specs) or "none",
             "render": (f"{opts.render_mode}, {render_cfg.quality.name}, {render_cfg.quality.samples} samples"
                        if opts.render else "off")}
 

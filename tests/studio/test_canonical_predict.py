@@ -45,3 +45,18 @@ def test_a_prior_model_reads_baseline_b(tmp_path, monkeypatch):
     out = predictor.predict(mask, cam, np.array([[0.0, 3.0, 2.5]]))
     assert out.shadows.shape == (1, 32, 32) and seen[0].shape == (1, 3, 32, 32)
     assert (seen[0][0, 2] > 0).sum() > 20  # the prior channel holds a shadow, not a blank map
+
+
+def test_flip_averaging_makes_the_cnn_mirror_equivariant():
+    """With horizontal-flip test-time averaging, mirroring the input mirrors the output exactly
+    (an untrained model is not equivariant by itself)."""
+    from studio.canonical.inputs import forward
+
+    torch.manual_seed(0)
+    model = build_model(ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)).eval()
+    x = np.random.default_rng(0).random((2, 2, 32, 32)).astype(np.float32)
+    plain, mirrored = forward(model, x), forward(model, x[..., ::-1].copy())
+    assert np.abs(plain - mirrored[..., ::-1]).max() > 1e-3  # not equivariant without it
+    np.testing.assert_allclose(forward(model, x, flip=True), forward(model, x[..., ::-1].copy(), flip=True)[..., ::-1],
+                               atol=1e-6)
+    assert forward(model, x, flip=True).shape == (2, 32, 32)

@@ -135,3 +135,16 @@ def test_frame_cache_reuses_only_a_matching_complete_record(tmp_path):
     (tmp_path / "a" / "000003.png").write_bytes(b"x")
     assert FrameCache(tmp_path, "stage").prune([0, 1]) == 1
     assert not (tmp_path / "a" / "000003.png").exists() and not list((tmp_path / "cache" / "stage").iterdir())
+
+
+def test_the_cnn_digest_changes_with_the_weights_and_the_flip_averaging(tiny_synthetic):
+    from studio.canonical.predict import ShadowPredictor
+    from studio.pipeline.cnn_stage import frame_digest
+    from studio.pipeline.scene import SceneRequest, build_scene
+
+    seq, ckpt = tiny_synthetic
+    scene = build_scene(SceneRequest(seq_dir=seq))
+    plain, flipped = ShadowPredictor(ckpt), ShadowPredictor(ckpt, flip=True)
+    assert frame_digest(scene, plain, 0) == frame_digest(scene, ShadowPredictor(ckpt), 0)
+    assert frame_digest(scene, plain, 0) != frame_digest(scene, flipped, 0)
+    assert frame_digest(scene, plain, 0) != frame_digest(scene, plain, 1)  # another mask
