@@ -131,9 +131,22 @@ def set_torch_threads(threads: int) -> None:
     torch.set_num_threads(max(1, threads))
 
 
+def dataset_root(data, wanted: str | None = None) -> str:
+    """The protocol of dataset ``data``: "estimated" or "true" g and h (its config's ``root``; older
+    datasets are "estimated"); one-line InputError if ``wanted`` is another."""
+    root = dataset_config(data).get("root", "estimated")
+    if wanted is not None and wanted != root:
+        raise InputError(f"{data}: was made with the {root} root, not the {wanted} one; make a dataset for "
+                         f"it with `studio synth dataset OUT --root {wanted}`")
+    return root
+
+
 def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, batch_size: int = 16,
-                   device: str = "cpu", threads: int = 2, force: bool = False, flip: bool = False) -> dict:
-    """``studio eval`` on a dataset split: eval.json, eval.md, theta_dice.png and examples.png in ``out``."""
+                   device: str = "cpu", threads: int = 2, force: bool = False, flip: bool = False,
+                   root: str | None = None) -> dict:
+    """``studio eval`` on a dataset split: eval.json, eval.md, theta_dice.png and examples.png in ``out``.
+    ``root``: the protocol the dataset must have (None: whichever it has; it is reported)."""
+    root = dataset_root(data, root)
     set_torch_threads(threads)
     out = Path(out)
     paths = {k: out / f for k, f in [("json", "eval.json"), ("md", "eval.md"),
@@ -141,13 +154,14 @@ def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, b
     for p in paths.values():
         check_writable(p, force)
     result, preds, idx, split_data = evaluate(checkpoint, data, split, limit, batch_size, device, flip)
+    result["root"] = root
     table = markdown_table(result)
     subj = result["subject"]
     table += (f"\nSubject from one camera: g error {subj['g_err_cm']['mean']:.1f} ± "
               f"{subj['g_err_cm']['std']:.1f} cm, |h error| {subj['h_err_pct']['mean']:.1f} ± "
               f"{subj['h_err_pct']['std']:.1f} %.\n")
     write_json_atomic(paths["json"], result)
-    write_text_atomic(paths["md"], f"# Canonical shadows, split {split!r} of {data}\n\n{table}")
+    write_text_atomic(paths["md"], f"# Canonical shadows, split {split!r} of {data} ({root} root)\n\n{table}")
     theta_chart(result, paths["chart"])
     example_grid(split_data, idx, preds, paths["grid"])
     info(table)

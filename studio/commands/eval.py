@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from studio.cliargs import Command, arg
 
@@ -24,6 +25,9 @@ class EvalConfig:
     batch_size: int = arg("inference batch size", default=16)
     device: str = arg("torch device", default="cpu")
     threads: int = arg("CPU threads for torch", default=2)
+    root: Literal["estimated", "true"] | None = arg(
+        "dataset split: the protocol, g and h estimated from the mask or the subject's true ones "
+        "(the paper's); the dataset must have been made so (studio synth dataset --root)", default=None)
     flip_average: bool = arg("dataset split: horizontal-flip test-time averaging for the CNN (twice the cost)",
                              default=False)
     force: bool = arg("overwrite existing outputs", default=False)
@@ -37,7 +41,7 @@ def run(cfg: EvalConfig) -> dict:
         return run_eval_sequence(cfg.checkpoint, cfg.data, cfg.out, cfg.cameras or None, cfg.lights,
                                  limit=cfg.limit, device=cfg.device, threads=cfg.threads, force=cfg.force)
     return run_eval_split(cfg.checkpoint, cfg.data, cfg.out, cfg.split, cfg.limit, cfg.batch_size, cfg.device,
-                          threads=cfg.threads, force=cfg.force, flip=cfg.flip_average)
+                          threads=cfg.threads, force=cfg.force, flip=cfg.flip_average, root=cfg.root)
 
 
 COMMANDS = [Command(("eval",), EvalConfig, run, help="score the CNN and baselines (a) and (b) on a dataset split or sequence")]

@@ -5,7 +5,9 @@ camera and light at a horizontal radius of 2-5 m from the hip and a height of
 1.75-3.5 m, shadow directions theta stratified over 0-180 deg, samples whose
 canonical mask or shadow is cut off dropped. g and h come from the image mask (as at
 run time, :func:`studio.canonical.canonicalize.estimate_subject`) and the target is
-the true mesh's canonical shadow on *that* frame.
+the true mesh's canonical shadow on *that* frame. With ``root="true"`` (the paper's
+protocol, whose dataset centres each subject at a known position) the canonical frame is
+the subject's true g and h instead.
 
 The dataset's layout on disk, and its loading, are :mod:`studio.canonical.data`.
 Shard i of a split is generated from
@@ -113,6 +115,7 @@ class DatasetConfig:
     reshape_fraction: float = 0.0  # of characters with random part proportions (makehuman/proportions.py)
     test_bodies: tuple[str, ...] = ()
     test_motions: tuple[str, ...] = ("cmu_16_27_fastwalk_turn", "cmu_35_01_walk")
+    root: str = "estimated"  # the canonical frame's g and h: "estimated" from the mask, or "true"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -152,21 +155,25 @@ def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig, truth=No
     image = rasterize_silhouette(verts, faces, camera)
     if image.sum() < 50 or _touches_border(image):
         return None
-    try:
-        est = estimate_subject(image, camera)
-    except InputError:
-        return None
-    frame = CanonicalFrame(est.g, est.h, n=cfg.n, pad=cfg.pad)
+    g_true, h_true = truth or subject_truth(verts, faces, Plane.floor())
+    if cfg.root == "true":
+        g, h = np.asarray(g_true, float), float(h_true)
+    else:
+        try:
+            est = estimate_subject(image, camera)
+        except InputError:
+            return None
+        g, h = est.g, est.h
+    frame = CanonicalFrame(g, h, n=cfg.n, pad=cfg.pad)
     canon = canonical_mask(image, camera, frame) >= 0.5
     shadow = rasterize_silhouette(verts, faces, frame.camera(light))
     if _touches_border(canon) or _touches_border(shadow) or not shadow.any():
         return None
     geom = light_geometry(light, camera.center, frame.center)
     illum = illumination_channels(geom, cfg.n, "light")[0] >= 0.5
-    g_true, h_true = truth or subject_truth(verts, faces, Plane.floor())
     return {"canon": canon, "shadow": shadow, "illum": illum, "image": image,
             "light": np.asarray(light, float), "K": camera.K, "R": camera.R, "t": camera.t,
-            "dist": camera.dist, "g": est.g, "h": est.h,
+            "dist": camera.dist, "g": g, "h": h,
             "g_true": g_true, "h_true": h_true, **geom.to_dict()}
 
 
@@ -309,7 +316,7 @@ def run_synth_dataset(cfg) -> dict:
     n_test = cfg.n // 10 if cfg.n_test < 0 else cfg.n_test
     dcfg = DatasetConfig(n=cfg.size, pad=cfg.pad, image_size=tuple(cfg.image_size), shard_size=cfg.shard_size,
                          seed=cfg.seed, reshape_fraction=cfg.reshape_fraction,
-                         test_bodies=tuple(cfg.test_bodies), test_motions=tuple(cfg.test_motions))
+                         test_bodies=tuple(cfg.test_bodies), test_motions=tuple(cfg.test_motions), root=cfg.root)
     desc = generate_dataset(cfg.out, MakeHumanSource(), dcfg, cfg.n, max(n_test, 1), force=cfg.force,
                             workers=cfg.workers)
     for name, d in desc["splits"].items():

@@ -104,3 +104,19 @@ def test_resume_accepts_a_dataset_written_before_a_config_field_existed(dataset)
     del desc["config"]["reshape_fraction"]
     meta.write_text(json.dumps(desc))
     generate_dataset(dataset, StandInSource(), CFG, n_train=16, n_test=8)  # resumes, no error
+
+
+def test_the_true_root_protocol_centres_each_entry_on_the_true_subject(tmp_path):
+    """--root true: the paper's protocol; the canonical frame is the true g and h, and eval says so
+    (and refuses to score it as the other protocol)."""
+    from dataclasses import replace
+
+    from studio.bench.eval_split import dataset_root
+
+    generate_dataset(tmp_path, StandInSource(), replace(CFG, root="true"), n_train=8, n_test=8)
+    split = load_split(tmp_path, "test")
+    np.testing.assert_allclose(split.arrays["g"], split.arrays["g_true"])
+    np.testing.assert_allclose(split.arrays["h"], split.arrays["h_true"])
+    assert dataset_root(tmp_path) == "true" and dataset_root(tmp_path, "true") == "true"
+    with pytest.raises(InputError, match="made with the true root.*--root estimated"):
+        dataset_root(tmp_path, "estimated")
