@@ -76,7 +76,7 @@ class PeakMemory:
         return self.peak
 
 
-def run_process(args: list[str], stop_when=None) -> dict:
+def run_studio_process(args: list[str], stop_when=None) -> dict:
     """Run ``studio process ARGS`` in a subprocess: {wall_s, peak_mb, rc, err}; ``stop_when()``,
     polled every 0.05 s, sends SIGINT once it is true."""
     t0 = time.perf_counter()
@@ -128,7 +128,7 @@ def pool_runs(seq: Path, work: Path, extra: list[str], pools) -> dict:
     for name in pools:
         out = work / name
         info(f"bench runs: {name} ({' '.join(POOLS[name]) or 'default workers'})")
-        r = _checked(name, run_process([str(seq), "--out", str(out), *extra, *POOLS[name]]))
+        r = _checked(name, run_studio_process([str(seq), "--out", str(out), *extra, *POOLS[name]]))
         results[name] = {"wall_s": r["wall_s"], "peak_mb": r["peak_mb"], **_stages(out)}
     base = results[pools[0]]
     for name, r in results.items():
@@ -140,7 +140,7 @@ def pool_runs(seq: Path, work: Path, extra: list[str], pools) -> dict:
 
 
 def rerun(seq: Path, work: Path, extra: list[str]) -> dict:
-    r = _checked("rerun", run_process([str(seq), "--out", str(work / "serial"), *extra, *POOLS["serial"]]))
+    r = _checked("rerun", run_studio_process([str(seq), "--out", str(work / "serial"), *extra, *POOLS["serial"]]))
     return {"wall_s": r["wall_s"], "peak_mb": r["peak_mb"], "said": _said(r["err"], "process: nothing changed")}
 
 
@@ -154,9 +154,9 @@ def interrupted(seq: Path, work: Path, extra: list[str], n_frames: int) -> dict:
     out = work / "interrupted"
     records = out / "cache" / "recon"
     stop = lambda: records.is_dir() and len(list(records.glob("*.pkl"))) >= n_frames // 2  # noqa: E731
-    first = run_process([str(seq), "--out", str(out), *extra], stop_when=stop)
+    first = run_studio_process([str(seq), "--out", str(out), *extra], stop_when=stop)
     done_before = len(list(records.glob("*.pkl")))
-    second = _checked("continued", run_process([str(seq), "--out", str(out), *extra]))
+    second = _checked("continued", run_studio_process([str(seq), "--out", str(out), *extra]))
     return {"rc_interrupted": first["rc"], "stopped_with": (first["err"].strip().splitlines() or [""])[-1][:300],
             "hull_records_before": done_before, "redone": redone(second["err"]), "wall_s_continued": second["wall_s"],
             "differences_from_serial": differences(work / "serial", out)}
@@ -170,7 +170,7 @@ def scaling(seqs: list[Path], work: Path, extra: list[str], first: dict, n_first
         out = work / f"scaling{i}"
         n = _frame_count(seq)
         info(f"bench runs: scaling, {seq} ({n} frames)")
-        r = _checked(f"scaling {seq}", run_process([str(seq), "--out", str(out), *extra]))
+        r = _checked(f"scaling {seq}", run_studio_process([str(seq), "--out", str(out), *extra]))
         rows.append({"sequence": str(seq), "frames": n, "s_per_frame": round(r["wall_s"] / n, 4),
                      "peak_mb": r["peak_mb"], **_stages(out)})
         shutil.rmtree(out, ignore_errors=True)

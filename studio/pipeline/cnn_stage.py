@@ -91,7 +91,7 @@ def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: Frame
     for f, (preds, files) in progress(done, total=len(todo), description=f"CNN shadows ({scene.mono})"):
         results[f] = preds
         if cached:
-            cache.put(f, digests[f], preds, [str(p.relative_to(cache.out)) for p in files])
+            cache.put(f, digests[f], preds, files)
     results = {f: results[f] for f in scene.frames}
     if out is not None:
         write_frames_json(scene, out, {f: r["cnn"] for f, r in results.items()}, predictor)

@@ -272,7 +272,7 @@ def _recorded(cache: FrameCache, out: Path, f: int, digest: str, got: HullFrame 
         files = [_mesh_path(out, f)] + [out / "shadows" / n / f"{f:06d}.png" for n in lights]
     else:
         files = []
-    cache.put(f, digest, got, [str(p.relative_to(cache.out)) for p in files])
+    cache.put(f, digest, got, files)
     return got
 
 

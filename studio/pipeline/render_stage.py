@@ -214,7 +214,7 @@ def _render_frames(scene: Scene, cfg: RenderConfig, shadows: dict[int, FrameShad
                 build_s = max(build_s, built_s)
                 records[f] = rec
                 if cache is not None:
-                    cache.put(f, digests[f], rec, [str(p.relative_to(cache.out)) for p in files])
+                    cache.put(f, digests[f], rec, files)
     finally:
         drop_per_process("renderer")
     return build_s

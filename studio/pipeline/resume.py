@@ -173,11 +173,13 @@ class FrameCache:
         self.reused += 1
         return result
 
-    def put(self, f: int, digest: str, result, files: list[str]) -> None:
-        """Record frame ``f``'s ``result`` (picklable) and its output ``files`` (relative to OUT),
-        after those files are written; files of its earlier record not among them are removed."""
+    def put(self, f: int, digest: str, result, files) -> None:
+        """Record frame ``f``'s ``result`` (picklable) and its output ``files`` (paths in OUT, or
+        relative to it), after those files are written; files of its earlier record not among them
+        are removed."""
         if self.folder is None:
             return
+        files = [self._relative(p) for p in files]
         self.computed += 1
         data = pickle.dumps((digest, list(files), pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)),
                             protocol=pickle.HIGHEST_PROTOCOL)
@@ -186,6 +188,12 @@ class FrameCache:
             tmp.write_bytes(data)
         for p in set(self._old_files.pop(f, [])) - set(files):
             (self.out / p).unlink(missing_ok=True)
+
+    def _relative(self, path) -> str:
+        try:
+            return str(Path(path).relative_to(self.out))
+        except ValueError:  # already relative to OUT
+            return str(path)
 
     def prune(self, frames) -> int:
         """Remove the records, and their files, of frames not in ``frames``; returns how many."""

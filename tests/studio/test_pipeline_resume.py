@@ -1,7 +1,6 @@
 """Resumable runs: a rerun reuses the frames whose inputs did not change (studio.pipeline.resume)."""
 
 import json
-import re
 import shutil
 
 import cv2
@@ -9,17 +8,17 @@ import numpy as np
 import pytest
 
 from studio.bench.compare_runs import differences
+from studio.bench.runs import redone
 from studio.cli import main
 from studio.pipeline.resume import Digest, FrameCache, code_digest
 from tests.studio.conftest import tiny_process_args
 
 
 def _redone(err: str) -> dict[str, int]:
-    """stage -> frames redone, from the console line of a resumed run."""
-    text = " ".join(err.split())
-    m = re.search(r"frames redone: ([^)]*)\)", text)
-    assert m, text[-2000:]
-    return {stage: int(n) for stage, n in (part.split() for part in m.group(1).split(", "))}
+    """stage -> frames redone, from the console line of a resumed run (studio.bench.runs.redone)."""
+    got = redone(err)
+    assert got is not None, " ".join(err.split())[-2000:]
+    return got
 
 
 def _copy(run, tmp_path):
