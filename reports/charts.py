@@ -3,6 +3,7 @@
 - :func:`theta_chart`: a score by camera-light angle bin (Dice by theta bin), +-std bands.
 - :func:`series_chart`: a score over frames, one line per method (IoU, flicker).
 - :func:`pareto_chart` and :func:`pareto_front`: speed against accuracy.
+- :func:`sweep_chart`: a score and an error against a perturbation's size, one line per method.
 """
 
 from __future__ import annotations
@@ -147,6 +148,39 @@ def pareto_chart(points, path, title: str | None = None, higher_is_better: bool 
         ax.grid(alpha=0.3, which="both")
         if groups and sub:
             ax.legend(fontsize="small")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=110)
+
+
+def sweep_chart(x, iou: dict, error: dict, path, xlabel: str, title: str | None = None, labels=None,
+                lines=(0.7, 0.5)) -> Path:
+    """Two panels against a perturbation's size: IoU (with dashed lines at ``lines``) and temporal error.
+
+    x: (L,) sizes; iou, error: method -> ((L,) mean, (L,) std) (NaN: undefined, drawn as a gap);
+    labels: (L,) tick labels for a categorical axis (x is then 0 .. L-1), or None.
+    """
+    import numpy as np
+
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    x = np.asarray(x, float)
+    for ax, series, ylabel in ((axes[0], iou, "IoU @ 0.5"), (axes[1], error, "temporal error")):
+        for name, (mean, std) in series.items():
+            mean, std = np.asarray(mean, float), np.asarray(std, float)
+            ax.plot(x, mean, marker="o", label=str(name))
+            if np.isfinite(std).any():
+                ax.fill_between(x, mean - std, mean + std, alpha=0.15)
+        ax.set(xlabel=xlabel, ylabel=ylabel)
+        ax.grid(alpha=0.3)
+        if labels is not None:
+            ax.set_xticks(x, [str(v) for v in labels], rotation=25, ha="right", fontsize=8)
+    axes[0].set_ylim(0, 1)
+    for v in lines:
+        axes[0].axhline(v, color="k", lw=0.8, ls="--", alpha=0.5)
+    if iou:
+        axes[0].legend(fontsize="small")
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -21,7 +21,10 @@ The context (every key optional):
   with a note that an undefined IoU means both masks were empty;
 - ``flags``: list of str (warnings);
 - ``where``: mapping ``"helps"`` / ``"lags"`` (or any heading) -> list of
-  ``{"frame": int | None, "text": str}``: the frames where a method helps or lags.
+  ``{"frame": int | None, "text": str}``: the frames where a method helps or lags;
+- ``sections``: list of ``{"id", "heading", "text": [str], "charts": [...], "table": {"rows",
+  "columns", "digits"}}``, each shown as its own section after the videos (e.g. "Stability", the
+  failure flags), every key but ``id`` and ``heading`` optional.
 """
 
 from __future__ import annotations
@@ -110,18 +113,28 @@ def _pairs(mapping, digits: int = 3) -> list[tuple[str, str]]:
     return [(str(k), format_value(v, digits)) for k, v in (mapping or {}).items()]
 
 
-def report_context(out_dir, context: dict) -> dict:
-    """The template's variables from the user-level ``context`` (see the module docstring)."""
-    digits = int((context.get("table") or {}).get("digits", 3))
-    n = context.get("n_frames")
-    stage_times = [{"name": str(k), "seconds": format_value(v, 2),
-                    "per_frame": format_value(float(v) / n, 3) if n and v is not None else UNDEFINED}
-                   for k, v in (context.get("stage_times") or {}).items()]
-    table = context.get("table") or {}
+def _table(table: dict | None, digits: int = 3) -> dict:
+    table = table or {}
+    digits = int(table.get("digits", digits))
     rows = list(table.get("rows") or [])
     columns = list(table.get("columns") or (rows[0].keys() if rows else []))
     text_cols = {c for c in columns if rows and all(isinstance(r.get(c), str) for r in rows if r.get(c) is not None)
                  and any(r.get(c) is not None for r in rows)}
+    return {"columns": [{"name": str(c), "cls": "text" if c in text_cols else ""} for c in columns],
+            "rows": [[_cell(r.get(c), digits) for c in columns] for r in rows], "note": TABLE_NOTE}
+
+
+def _section(s: dict, out_dir) -> dict:
+    return {"id": str(s["id"]), "heading": str(s["heading"]), "text": [str(t) for t in s.get("text") or []],
+            "charts": _media(s.get("charts"), out_dir), "table": _table(s.get("table"))}
+
+
+def report_context(out_dir, context: dict) -> dict:
+    """The template's variables from the user-level ``context`` (see the module docstring)."""
+    n = context.get("n_frames")
+    stage_times = [{"name": str(k), "seconds": format_value(v, 2),
+                    "per_frame": format_value(float(v) / n, 3) if n and v is not None else UNDEFINED}
+                   for k, v in (context.get("stage_times") or {}).items()]
     where = [(str(k), WHERE_HEADINGS.get(k, str(k)), [{"frame": w.get("frame"), "text": str(w.get("text", ""))}
                                                for w in items])
              for k, items in (context.get("where") or {}).items() if items]
@@ -133,9 +146,8 @@ def report_context(out_dir, context: dict) -> dict:
         "stage_times": stage_times,
         "charts": _media(context.get("charts"), out_dir),
         "videos": _media(context.get("videos"), out_dir),
-        "table": {"columns": [{"name": str(c), "cls": "text" if c in text_cols else ""} for c in columns],
-                  "rows": [[_cell(r.get(c), digits) for c in columns] for r in rows],
-                  "note": TABLE_NOTE},
+        "table": _table(context.get("table")),
+        "sections": [_section(s, out_dir) for s in context.get("sections") or []],
         "flags": [str(f) for f in context.get("flags") or []],
         "where": where,
     }

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
+
+_QUIET = [0]  # > 0 inside quiet(): info, warnings and progress bars are held back
 
 
 @functools.lru_cache(maxsize=1)
@@ -13,18 +16,33 @@ def get_console():
     return Console(stderr=True, highlight=False)
 
 
+@contextlib.contextmanager
+def quiet():
+    """Hold back the lines and progress bars of the work inside (e.g. the stages a sweep runs dozens
+    of times under its own progress bar); errors still reach the user as exceptions."""
+    _QUIET[0] += 1
+    try:
+        yield
+    finally:
+        _QUIET[0] -= 1
+
+
 def info(message: str) -> None:
     """Print one informational line (e.g. "voxel size 1.2 cm, chosen from ...")."""
-    get_console().print(message)
+    if not _QUIET[0]:
+        get_console().print(message)
 
 
 def warn(message: str) -> None:
     """Print one warning, on one line however long (a cause said once; grouped by the caller)."""
-    get_console().print(f"[yellow]warning:[/yellow] {message}", soft_wrap=True)
+    if not _QUIET[0]:
+        get_console().print(f"[yellow]warning:[/yellow] {message}", soft_wrap=True)
 
 
 def progress(iterable, total: int | None = None, description: str = "working"):
-    """Iterate with a rich progress bar on the shared console."""
+    """Iterate with a rich progress bar on the shared console (a plain iteration inside :func:`quiet`)."""
+    if _QUIET[0]:
+        return iter(iterable)
     from rich.progress import track
 
     return track(iterable, total=total, description=description, console=get_console(),

@@ -51,11 +51,13 @@ class Sequence:
     """
 
     def __init__(self, root: Path, rig: Rig, calib_path: Path, sources: dict[str, CameraSource],
-                 frames: list[int], meta: dict, truth: Truth | None, state: _LoadState | None = None):
+                 frames: list[int], meta: dict, truth: Truth | None, state: _LoadState | None = None,
+                 mask_filter=None):
         self.root, self.rig, self.calib_path = root, rig, calib_path
         self._sources, self.frames, self.meta, self.truth = sources, frames, meta, truth
         self._frame_set = frozenset(frames)
         self._state = state or _LoadState()
+        self._mask_filter = mask_filter
 
     @property
     def names(self) -> list[str]:
@@ -84,7 +86,8 @@ class Sequence:
             self._source(n)
         keep = [n for n in self.names if n in set(names)]
         return Sequence(self.root, self.rig.subset(keep), self.calib_path,
-                        {n: self._sources[n] for n in keep}, self.frames, self.meta, self.truth, self._state)
+                        {n: self._sources[n] for n in keep}, self.frames, self.meta, self.truth, self._state,
+                        self._mask_filter)
 
     def aligned(self, to_world) -> "Sequence":
         """The same sequence with its cameras (and truth) mapped by ``to_world``, a
@@ -93,7 +96,19 @@ class Sequence:
                   None if self.rig.floor is None else to_world.plane(self.rig.floor),
                   to_world.directions(self.rig.up), "m")
         truth = None if self.truth is None else self.truth.aligned(to_world)
-        return Sequence(self.root, rig, self.calib_path, self._sources, self.frames, self.meta, truth, self._state)
+        return Sequence(self.root, rig, self.calib_path, self._sources, self.frames, self.meta, truth, self._state,
+                        self._mask_filter)
+
+    def perturbed(self, cameras: dict[str, Camera] | None = None, mask_filter=None) -> "Sequence":
+        """The same sequence seen through other calibrations and altered masks (``studio stress``).
+
+        cameras: name -> the :class:`Camera` that replaces the rig's (same frame as the rig);
+        mask_filter: ``(name, frame, (H, W) bool) -> (H, W) bool``, applied to every decoded mask.
+        The truth is kept as it is: the perturbed inputs are scored against the clean world.
+        """
+        rig = Rig({**self.rig.cameras, **(cameras or {})}, self.rig.floor, self.rig.up, self.rig.units)
+        return Sequence(self.root, rig, self.calib_path, self._sources, self.frames, self.meta, self.truth,
+                        _LoadState(), mask_filter)
 
     def has_images(self, name: str) -> bool:
         return self._source(name).images is not None
@@ -116,6 +131,8 @@ class Sequence:
         src = self._source(name)
         raw = self._read(src.masks, name, frame, color=False)
         mask, thresholded = to_mask(raw, force_threshold=isinstance(src.masks, VideoFrames))
+        if self._mask_filter is not None:
+            mask = np.asarray(self._mask_filter(name, frame, mask), bool)
         if thresholded and not self._state.warned_nonbinary:
             self._state.warned_nonbinary = True
             console.warn(f"{src.masks.where(frame)}: mask is not binary; thresholding masks at 127 "

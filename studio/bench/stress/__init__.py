@@ -1,0 +1,1 @@
+"""``studio stress``: perturbation sweeps of every method (docs/stress.md)."""

@@ -1,0 +1,122 @@
+"""The outputs of ``studio stress``: a chart per sweep, the failure table, failures.md and report.html.
+
+**Failure points.** For each sweep and method, the levels whose mean IoU (over frames and lights,
+a failed method counting 0) falls below :data:`LIMITS` 0.7 and 0.5, written as the runs of
+consecutive levels (``"3-5"``), so that a sweep where a method fails in the middle (baseline (a)
+near theta = 90 degrees) reads as such; ``"-"``: never.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from calib.fileio import write_text_atomic
+from reports.charts import sweep_chart
+from reports.html import write_report
+
+LIMITS = (0.7, 0.5)
+LABELS = {"hull": "hull", "cnn": "CNN", "cnn_temporal": "CNN + temporal", "baseline_a": "baseline (a)",
+          "baseline_b": "baseline (b)"}
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def below(sweep: dict, method: str, limit: float) -> str:
+    """The levels of ``sweep`` where ``method``'s mean IoU is below ``limit``, as runs of consecutive
+    levels (``"3-5, 9"``; labels on a categorical sweep), or ``"-"``."""
+    levels = sweep["levels"]
+    bad = [i for i, lv in enumerate(levels) if (lv["methods"][method]["iou"] or 0.0) < limit]
+    if not bad:
+        return "-"
+    name = (lambda i: levels[i]["label"]) if sweep["categorical"] else (lambda i: _fmt(levels[i]["x"]))
+    runs, start = [], bad[0]
+    for a, b in zip(bad, bad[1:] + [None]):
+        if b != a + 1:
+            runs.append(name(start) if start == a else f"{name(start)}-{name(a)}")
+            start = b
+    return ", ".join(runs)
+
+
+def failure_table(doc: dict) -> list[dict]:
+    """One row per sweep and method: clean IoU, worst IoU (and where), and where it falls below each limit."""
+    rows = []
+    for s in doc["sweeps"]:
+        for m in s["methods"]:
+            ious = [lv["methods"][m]["iou"] for lv in s["levels"]]
+            finite = [(v, i) for i, v in enumerate(ious) if v is not None]
+            worst, wi = min(finite) if finite else (None, None)
+            clean = next((lv["methods"][m]["iou"] for lv in s["levels"] if lv["x"] == 0 and not s["categorical"]),
+                         ious[0])
+            rows.append({"sweep": s["name"], "method": LABELS.get(m, m), "axis": s["xlabel"], "clean": clean,
+                         "worst": worst, "worst at": s["levels"][wi]["label"] if wi is not None else "-",
+                         **{f"below {t}": below(s, m, t) for t in LIMITS}})
+    return rows
+
+
+def sweep_charts(doc: dict, out: Path) -> list[dict]:
+    """``charts/<sweep>.png`` for every sweep: IoU and temporal error against the perturbation."""
+    charts = []
+    for s in doc["sweeps"]:
+        lv = s["levels"]
+        x = np.arange(len(lv)) if s["categorical"] else np.array([v["x"] for v in lv])
+
+        def series(key, std_key=None):
+            return {LABELS.get(m, m): (np.array([np.nan if v["methods"][m][key] is None else v["methods"][m][key]
+                                                 for v in lv], float),
+                                       np.array([np.nan if std_key is None or v["methods"][m][std_key] is None
+                                                 else v["methods"][m][std_key] for v in lv], float))
+                    for m in s["methods"]}
+
+        path = out / "charts" / f"{s['name']}.png"
+        sweep_chart(x, series("iou", "iou_std"), series("temporal_err"), path, s["xlabel"],
+                    f"{s['title']}: IoU against the {doc['reference']}",
+                    labels=[v["label"] for v in lv] if s["categorical"] else None, lines=LIMITS)
+        charts.append({"src": f"charts/{s['name']}.png", "caption": s["title"]})
+    return charts
+
+
+def markdown(doc: dict, rows: list[dict]) -> str:
+    """failures.md: how the run was made, and the failure table."""
+    head = ["sweep", "method", "clean", "worst", "worst at"] + [f"below {t}" for t in LIMITS]
+    lines = [f"# Where the methods fail: {Path(doc['sequence']).name}", "",
+             f"{'Quick' if doc['quick'] else 'Full'} run, frames {doc['frames'][0]}-{doc['frames'][-1]}, monocular camera "
+             f"{doc['camera']}, {len(doc['hull_cameras'])} hull cameras, hull grid {doc['grid']}^3, scored against the "
+             f"{doc['reference']}; {doc['seconds']:.0f} s. IoU is the mean over frames and lights; a method that "
+             "gives nothing counts 0. `below 0.7` lists the levels (on the sweep's axis) where the mean IoU is "
+             "below 0.7.", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["sweep"], r["method"]] + [("-" if r[k] is None else f"{r[k]:.3f}") for k in ("clean", "worst")]
+        cells += [r["worst at"]] + [r[f"below {t}"] for t in LIMITS]
+        lines.append("| " + " | ".join(cells) + " |")
+    axes = sorted({(s["name"], s["xlabel"]) for s in doc["sweeps"]})
+    lines += ["", "Axes: " + "; ".join(f"{n}: {a}" for n, a in axes) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def stability_section(doc: dict, rows: list[dict], charts: list[dict]) -> dict:
+    """The report's "Stability" section: the failure table and one chart per sweep."""
+    return {"id": "stability", "heading": "Stability",
+            "text": [f"Each sweep perturbs one input of {Path(doc['sequence']).name} and scores every method's "
+                     f"canonical shadow against the {doc['reference']} (IoU at 0.5, the mean over frames and lights; "
+                     "a method that gives nothing counts 0). The table lists where each method falls below "
+                     "IoU 0.7 and 0.5, on the sweep's axis."],
+            "table": {"rows": rows, "columns": ["sweep", "method", "axis", "clean", "worst", "worst at",
+                                                "below 0.7", "below 0.5"]},
+            "charts": charts}
+
+
+def write_outputs(doc: dict, out: Path) -> None:
+    """Charts, failures.md and report.html into ``out``; the failure table into ``doc``."""
+    rows = failure_table(doc)
+    doc["failures"] = rows
+    charts = sweep_charts(doc, out)
+    write_text_atomic(out / "failures.md", markdown(doc, rows), force=True)
+    write_report(out, {"title": f"studio stress: {Path(doc['sequence']).name}", "subtitle": doc["sequence"],
+                       "summary": {"frames": f"{doc['frames'][0]}-{doc['frames'][-1]}", "monocular camera": doc["camera"],
+                                   "hull cameras": len(doc["hull_cameras"]), "hull grid": doc["grid"],
+                                   "reference": doc["reference"], "quick": doc["quick"], "seconds": doc["seconds"]},
+                       "sections": [stability_section(doc, rows, charts)]})
