@@ -10,6 +10,17 @@ from typing import Literal, Optional
 from studio.cliargs import Command, arg
 
 
+def _check_pose(value: str) -> None:
+    """``--pose``: a pose :func:`studio.synth.posed.parse_pose` reads."""
+    from calib.errors import InputError
+    from studio.synth.posed import parse_pose
+
+    try:
+        parse_pose(value)
+    except InputError as e:
+        raise InputError(f"--pose: {e}") from None
+
+
 @dataclass
 class SynthSequenceConfig:
     out: Path = arg("output sequence folder", positional=True)
@@ -29,6 +40,10 @@ class SynthSequenceConfig:
     camera_height: list[float] = arg("camera height range MIN MAX in metres", default_factory=lambda: [1.5, 3.0])
     height: Optional[float] = arg("the character's standing height in metres (default: the shipped character's "
                                   "own, or a glTF file's units as metres)", default=None)
+    pose: Optional[str] = arg("a pose on top of the motion, makehuman bodies only: bend=DEG (forward at the "
+                              "waist, 0-120) and/or arms=DEG (both arms raised sideways, 0-180: 90 level, 180 "
+                              "overhead), e.g. bend=60,arms=120 (default: the motion alone)",
+                              default=None, check=_check_pose)
     distortion: bool = arg("give the cameras mild random lens distortion", default=False)
     layout: Literal["staggered", "even"] = arg("ring layout: staggered spreads the silhouette directions "
                                                "(no two cameras face each other), even spreads the azimuths",

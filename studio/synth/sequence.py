@@ -3,7 +3,9 @@
 A character is filmed by a ring of cameras (:mod:`studio.synth.ring`). Per frame:
 exact masks for every camera (:func:`recon.raster.rasterize_silhouette` of the posed
 mesh), Cycles RGB for a few chosen cameras (:mod:`studio.synth.rgb`), and the truth:
-the posed mesh as PLY and the subject's floor contact point g and height h.
+the posed mesh as PLY and the subject's floor contact point g and height h. A posed character
+(:class:`~studio.synth.posed.PosedCharacter`) records its pose in both sequence.json and
+truth/subject.json (``"pose": {"bend_deg": B, "arms_deg": A}``).
 
 Truth definitions (world frame, floor plane from calib.json, up = its normal):
 
@@ -38,6 +40,7 @@ from studio.cliargs import parse_size
 from studio.console import info, progress, warn
 from studio.synth.characters import make_character
 from studio.synth.consistency import reprojection_iou
+from studio.synth.posed import PoseOffset
 from studio.synth.rgb import RgbRenderer
 from studio.synth.ring import RingSpec, ring_rig
 
@@ -96,16 +99,17 @@ def framing_points(character, frames: int) -> np.ndarray:
 def synthesize_sequence(out, character: str = "CesiumMan", motion: str | None = None, frames: int = 30,
                         cameras: int = 8, image_size: tuple[int, int] = (640, 480), seed: int = 0,
                         layout: str = "staggered", rgb_cameras: tuple[str, ...] = ("cam00",), samples: int = 8,
-                        force: bool = False, height: float | None = None) -> dict:
+                        force: bool = False, height: float | None = None,
+                        pose: str | PoseOffset | None = None) -> dict:
     """Write the named ``character`` (:func:`studio.synth.characters.make_character`: CesiumMan,
-    RobotExpressive, makehuman:<body>, a .glb; ``height`` metres tall, or its own) playing ``motion`` to
-    ``out``, filmed by a ring of ``cameras`` (:class:`~studio.synth.ring.RingSpec` defaults otherwise);
-    :func:`write_sequence`'s summary.
+    RobotExpressive, makehuman:<body>, a .glb; ``height`` metres tall, or its own) playing ``motion``
+    (with ``pose`` on top, e.g. ``"bend=60,arms=120"``; makehuman only) to ``out``, filmed by a ring of
+    ``cameras`` (:class:`~studio.synth.ring.RingSpec` defaults otherwise); :func:`write_sequence`'s summary.
     """
     ring = RingSpec(n=cameras, image_size=tuple(image_size), layout=layout)
     spec = SequenceSpec(frames=frames, ring=ring, seed=seed, rgb_cameras=tuple(rgb_cameras), samples=samples)
     check_writable(out, force)  # fail before the slow set-up
-    return write_sequence(out, make_character(character, motion, height=height), spec, force=force)
+    return write_sequence(out, make_character(character, motion, height=height, pose=pose), spec, force=force)
 
 
 def write_sequence(out, character, spec: SequenceSpec = SequenceSpec(), force: bool = False) -> dict:
@@ -185,15 +189,22 @@ def _warn_empty(empty: dict[str, list[int]]) -> None:
              "frames: widen the ring (--radius) or shorten the motion (--frames)")
 
 
+def _pose_metadata(character) -> dict:
+    """``{"pose": {"bend_deg": B, "arms_deg": A}}`` for a posed character, else ``{}``."""
+    pose = getattr(character, "pose", None)
+    return {"pose": pose.as_dict()} if isinstance(pose, PoseOffset) else {}
+
+
 def _write_metadata(root: Path, character, rig: Rig, spec: SequenceSpec, subjects, timings) -> None:
+    pose = _pose_metadata(character)
     write_json_atomic(root / "truth" / "subject.json", {
-        "character": character.name, "motion": character.motion,
+        "character": character.name, "motion": character.motion, **pose,
         "g_definition": f"area centroid of the footprint of the body within {CONTACT_TOL} m of its lowest point, on the floor",
         "h_definition": "extent of the posed mesh along up above the floor",
         "frames": subjects})
     write_json_atomic(root / "sequence.json", {
         "fps": character.fps, "n_frames": spec.frames, "cameras": rig.names,
-        "character": character.name, "motion": character.motion, "seed": spec.seed,
+        "character": character.name, "motion": character.motion, **pose, "seed": spec.seed,
         "image_size": list(spec.ring.image_size), "rgb_cameras": list(spec.rgb_cameras),
         "samples": spec.samples, "generator": "studio synth sequence",
         "timings_s": {k: round(v, 3) for k, v in timings.items()}})
@@ -219,11 +230,11 @@ def sequence_spec(cfg) -> SequenceSpec:
 
 def run_synth_sequence(cfg) -> dict:
     """``studio synth sequence``: write the sequence ``cfg`` asks for (its fields as :func:`sequence_spec`, and
-    out, character, motion, height, check, force), print a summary; :func:`write_sequence`'s summary, with
-    ``"iou"`` (:func:`check_reprojection`) when ``cfg.check``."""
+    out, character, motion, height, pose (absent: none), check, force), print a summary; :func:`write_sequence`'s
+    summary, with ``"iou"`` (:func:`check_reprojection`) when ``cfg.check``."""
     spec = sequence_spec(cfg)
     check_writable(cfg.out, cfg.force)  # fail before the slow set-up
-    character = make_character(cfg.character, cfg.motion, height=cfg.height)
+    character = make_character(cfg.character, cfg.motion, height=cfg.height, pose=getattr(cfg, "pose", None))
     summary = write_sequence(cfg.out, character, spec, force=cfg.force)
     t = summary["timings_s"]
     info(f"wrote {cfg.out}: {spec.frames} frames x {len(summary['cameras'])} cameras "
