@@ -1,8 +1,14 @@
-"""Which camera disagrees most: for an empty or suspicious hull, tell the user where to look.
+"""Which camera disagrees most, and how well the cameras pin the subject down.
 
-For each camera, carve a coarse hull from all the *other* cameras and measure how much of
-this camera's mask that hull covers when projected into it. A camera whose calibration or
-masks are wrong is the one whose mask the others' hull covers least.
+- :func:`mask_coverage` / :func:`worst_camera`: for an empty or suspicious hull, carve a coarse
+  hull from all the *other* cameras and measure how much of each camera's mask it covers when
+  projected into it. A camera whose calibration or masks are wrong is the one whose mask the
+  others' hull covers least.
+- :func:`hull_coverage`: per camera, the fraction of its mask that the hull (from all cameras)
+  covers: cheap, once per frame, from the hull's mesh.
+- :func:`sees_whole` and :func:`silhouette_directions`: whether a camera sees the whole subject
+  (a non-empty mask that does not touch the image border), and how many distinct silhouette
+  directions a set of cameras gives (two cameras facing each other carve almost the same volume).
 """
 
 from __future__ import annotations
@@ -69,3 +75,42 @@ def worst_camera(cameras: list[Camera], masks, outside: str = "keep") -> str:
     listing = ", ".join(f"{n} {100 * c:.0f}%" for n, c in sorted(cover.items(), key=lambda kv: kv[1]))
     return (f"camera {worst!r} disagrees most: the hull carved from the other cameras covers only "
             f"{100 * finite[worst]:.0f}% of its mask (coverage per camera: {listing})")
+
+
+def hull_coverage(vertices, faces, cameras: list[Camera], masks) -> dict[str, float]:
+    """Camera name -> the fraction of its mask ((H, W) bool) covered by the hull mesh's silhouette
+    ((V, 3) float world, (F, 3) int) in it (NaN for an empty mask)."""
+    from recon.raster import rasterize_silhouette
+
+    out = {}
+    for cam, m in zip(cameras, masks):
+        m = np.asarray(m, bool)
+        n = int(m.sum())
+        out[cam.name] = float((rasterize_silhouette(vertices, faces, cam) & m).sum() / n) if n else float("nan")
+    return out
+
+
+def sees_whole(mask) -> bool:
+    """Whether ``mask`` ((H, W) bool) holds the subject whole: non-empty, and not touching the image border."""
+    m = np.asarray(mask, bool)
+    return bool(m.any()) and not (m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())
+
+
+def silhouette_directions(cameras: list[Camera], target, up=(0.0, 0.0, 1.0), tol_deg: float = 15.0) -> int:
+    """How many distinct silhouette directions ``cameras`` give on ``target`` (3,) world: their
+    azimuths about ``up`` modulo 180 degrees, merged when closer than ``tol_deg``."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    angles = []
+    for cam in cameras:
+        d = np.asarray(target, float) - cam.center
+        d -= (d @ up) * up
+        if np.linalg.norm(d) < 1e-9:  # straight above: no horizontal direction
+            continue
+        e1 = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        angles.append(np.degrees(np.arctan2(d @ np.cross(up, e1), d @ e1)) % 180.0)
+    if not angles:
+        return 0
+    a = np.sort(angles)
+    gaps = np.diff(np.concatenate([a, [a[0] + 180.0]]))
+    return max(1, int((gaps >= tol_deg).sum()))

@@ -32,6 +32,7 @@ from calib.fileio import write_image_atomic, write_json_atomic
 from calib.similarity import Similarity
 from calib.virtual import DEFAULT_PAD, CanonicalFrame
 from recon.carve import outside_report
+from recon.diagnose import hull_coverage, sees_whole, silhouette_directions
 from recon.frame import HullOptions, carve_frame, reconstruct_frame
 from recon.mesh import Mesh, decimate, read_ply, write_ply
 from recon.resolution import DECIMATION_SLACK, Resolution, choose_resolution
@@ -178,10 +179,24 @@ def plan_hull(scene: Scene, cfg: HullConfig) -> HullPlan:
 
 
 def hull_frame(scene: Scene, plan: HullPlan, f: int, masks) -> HullFrame:
-    """One frame's :class:`HullFrame` from the hull cameras' ``masks`` (list of (H, W) bool)."""
+    """One frame's :class:`HullFrame` from the hull cameras' ``masks`` (list of (H, W) bool), with the
+    cameras' diagnostics in its record (:func:`camera_diagnostics`)."""
     t0 = time.perf_counter()
     r = reconstruct_frame(scene.hull_cams(), masks, scene.floor, plan.options, where=f"frame {f}: ")
-    return finish_frame(scene, plan, f, r, t0)
+    hf = finish_frame(scene, plan, f, r, t0)
+    hf.record.update(camera_diagnostics(scene, hf, masks))
+    return hf
+
+
+def camera_diagnostics(scene: Scene, hf: HullFrame, masks) -> dict:
+    """``coverage`` (camera -> the fraction of its mask the hull covers), ``seeing`` (the cameras whose
+    mask holds the whole subject) and ``directions`` (the distinct silhouette directions among those),
+    for the failure flags (:mod:`studio.pipeline.flags`)."""
+    cams = scene.hull_cams()
+    cover = hull_coverage(hf.mesh.vertices, hf.mesh.faces, cams, masks)
+    seeing = [c for c, m in zip(cams, masks) if sees_whole(m)]
+    return {"coverage": {n: round(v, 4) for n, v in cover.items()}, "seeing": len(seeing),
+            "directions": silhouette_directions(seeing, hf.g + 0.5 * hf.h * scene.up, scene.up)}
 
 
 def finish_frame(scene: Scene, plan: HullPlan, f: int, r, t0: float) -> HullFrame:

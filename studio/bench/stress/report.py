@@ -2,7 +2,7 @@
 
 **Failure points.** For each sweep and method, the levels whose mean IoU (over frames and lights,
 a failed method counting 0) falls below :data:`LIMITS` 0.7 and 0.5, written as the runs of
-consecutive levels (``"3-5"``), so that a sweep where a method fails in the middle (baseline (a)
+consecutive levels (``"3 to 5"``), so that a sweep where a method fails in the middle (baseline (a)
 near theta = 90 degrees) reads as such; ``"-"``: never.
 """
 
@@ -27,16 +27,19 @@ def _fmt(x: float) -> str:
 
 def below(sweep: dict, method: str, limit: float) -> str:
     """The levels of ``sweep`` where ``method``'s mean IoU is below ``limit``, as runs of consecutive
-    levels (``"3-5, 9"``; labels on a categorical sweep), or ``"-"``."""
+    levels (``"3 to 5, 9"``; the labels on a categorical sweep), or ``"-"``."""
     levels = sweep["levels"]
-    bad = [i for i, lv in enumerate(levels) if (lv["methods"][method]["iou"] or 0.0) < limit]
+    bad = [i for i, lv in enumerate(levels) if lv["methods"][method]["iou"] is not None
+           and lv["methods"][method]["iou"] < limit]  # None: undefined everywhere (nothing to compare)
     if not bad:
         return "-"
-    name = (lambda i: levels[i]["label"]) if sweep["categorical"] else (lambda i: _fmt(levels[i]["x"]))
+    if sweep["categorical"]:
+        return ", ".join(levels[i]["label"] for i in bad)
     runs, start = [], bad[0]
     for a, b in zip(bad, bad[1:] + [None]):
         if b != a + 1:
-            runs.append(name(start) if start == a else f"{name(start)}-{name(a)}")
+            x0, x1 = _fmt(levels[start]["x"]), _fmt(levels[a]["x"])
+            runs.append(x0 if start == a else f"{x0} to {x1}")
             start = b
     return ", ".join(runs)
 
