@@ -4,6 +4,7 @@
 - :func:`series_chart`: a score over frames, one line per method (IoU, flicker).
 - :func:`pareto_chart` and :func:`pareto_front`: speed against accuracy.
 - :func:`sweep_chart`: a score and an error against a perturbation's size, one line per method.
+- :func:`precision_recall_chart`: grouped bars of precision and recall per (method, flag).
 """
 
 from __future__ import annotations
@@ -183,5 +184,26 @@ def sweep_chart(x, iou: dict, error: dict, path, xlabel: str, title: str | None 
         axes[0].legend(fontsize="small")
     if title:
         fig.suptitle(title)
+    fig.tight_layout()
+    return save_figure(fig, path, dpi=110)
+
+
+def precision_recall_chart(rows, path, title: str | None = None) -> Path:
+    """Bars of precision and recall, one group per row ``{"label", "precision", "recall"}`` (None: no bar)."""
+    import numpy as np
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(rows) + 2), 4))
+    x = np.arange(len(rows))
+    for k, (key, dx) in enumerate((("precision", -0.2), ("recall", 0.2))):
+        v = np.array([np.nan if r.get(key) is None else r[key] for r in rows], float)
+        ax.bar(x + dx, np.nan_to_num(v), width=0.4, label=key, color=plt.cm.tab10(k))
+    ax.set_xticks(x, [str(r["label"]) for r in rows], rotation=35, ha="right", fontsize=8)
+    ax.set(ylim=(0, 1.05), ylabel="fraction")
+    ax.axhline(0.8, color="k", lw=0.8, ls="--", alpha=0.5)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize="small")
+    if title:
+        ax.set_title(title)
     fig.tight_layout()
     return save_figure(fig, path, dpi=110)

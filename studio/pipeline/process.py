@@ -44,6 +44,7 @@ from studio.console import info, warn
 from studio.interrupts import watched
 from studio.pipeline.cnn_stage import Prediction, run_cnn_stage
 from studio.pipeline.cluster import cluster_client
+from studio.pipeline.flags import console_line, failure_flags
 from studio.pipeline.hull_stage import HullConfig, HullFrame, MeshFile, run_hull_stage
 from studio.pipeline.pool import FramePool
 from studio.pipeline.render_stage import FrameShadows, RenderConfig, check_render, run_render_stage
@@ -222,6 +223,9 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
         timer.lap("temporal")
     summary = score_sequence(scene, hulls, preds)
     summary["best_temporal"] = best_temporal(summary)
+    summary["failure_flags"] = failure_flags(scene, hulls, preds, summary, predictor.path if predictor else None)
+    if (line := console_line(summary["failure_flags"], len(scene.frames))) is not None:
+        warn(line)
     timer.lap("scores")
     if opts.sweep:
         summary["sweep"] = run_sweep(scene, hull_cfg, hulls)

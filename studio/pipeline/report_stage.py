@@ -185,6 +185,27 @@ def where_it_helps(summary: dict, k: int = 5) -> dict:
             "lags": [{"frame": f, "text": text(g)} for g, f in gain[:k] if g < 0]}
 
 
+def flag_sections(summary: dict) -> list[dict]:
+    """The report's "Failure flags" section (:mod:`studio.pipeline.flags`): the rules, the flagged frames,
+    the suggestions and, on a synthetic sequence, how well each flag catches IoU < 0.5."""
+    ff = summary.get("failure_flags")
+    if not ff:
+        return []
+    text = [f"{r['flag']} ({r['marks']}): {r['rule']}. Threshold from: {r['source']}." for r in ff["rules"]]
+    text += [f"Suggestion: {s}." for s in ff["suggestions"]]
+    rows = [{"frame": x["frame"], "method": x["method"], "flags": ", ".join(f["flag"] for f in x["flags"]),
+             "why": "; ".join(f["why"] for f in x["flags"])} for x in ff["frames"]]
+    sections = [{"id": "failure-flags", "heading": "Failure flags", "text": text,
+                 "table": {"rows": rows, "columns": ["frame", "method", "flags", "why"]}}]
+    pr = [{"method": m, "flag": k, **v} for m, per in ff.get("precision_recall", {}).items() for k, v in per.items()]
+    if pr:
+        sections.append({"id": "flag-precision", "heading": "How well the flags catch IoU < 0.5",
+                         "text": ["Against the truth: precision is the share of flagged frames whose IoU is below 0.5, "
+                                  "recall the share of such frames that are flagged."],
+                         "table": {"rows": pr, "columns": ["method", "flag", "precision", "recall", "flagged", "bad"]}})
+    return sections
+
+
 def write_outputs(scene: Scene, summary: dict, preds, refs: References, side: SideBySide | None, out: Path,
                   settings: dict, timings: dict) -> Path:
     """Videos, charts and report.html into ``out``; returns the report's path."""
@@ -201,6 +222,6 @@ def write_outputs(scene: Scene, summary: dict, preds, refs: References, side: Si
                            "floor": scene.floor_how, "best temporal method": summary.get("best_temporal") or "-"},
                "settings": settings, "stage_times": timings, "n_frames": len(scene.frames),
                "charts": [{"src": str(Path(c["src"]).relative_to(out)), "caption": c["caption"]} for c in chart_list],
-               "videos": videos, "table": table(summary), "flags": summary.get("flags", []),
+               "videos": videos, "table": table(summary), "sections": flag_sections(summary),
                "where": where_it_helps(summary)}
     return write_report(out, context)

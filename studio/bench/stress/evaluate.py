@@ -103,14 +103,14 @@ def perturbed_scene(ctx: Context, level: Level) -> Scene:
     return replace(scene, seq=seq.perturbed(cameras, mask_filter), hull_cameras=hull_cameras)
 
 
-def hull_predictions(scene: Scene, cfg: HullConfig, pool: FramePool) -> dict[int, Prediction]:
-    """frame -> the hull's canonical shadows as a :class:`Prediction` on the hull's own plane (none
-    for a frame without a hull)."""
+def hull_predictions(scene: Scene, cfg: HullConfig, pool: FramePool) -> dict[int, tuple[Prediction, HullFrame]]:
+    """frame -> (the hull's canonical shadows as a :class:`Prediction` on the hull's own plane, its
+    :class:`HullFrame`); nothing for a frame without a hull."""
     try:
         hulls = run_hull_stage(scene, cfg, None, pool).frames
     except InputError:  # no frame gave a hull: every frame fails
         return {}
-    return {f: Prediction(h.canonical, h.shadows.astype(np.float32), float(h.record["ms"]["total"]))
+    return {f: (Prediction(h.canonical, h.shadows.astype(np.float32), float(h.record["ms"]["total"])), h)
             for f, h in hulls.items()}
 
 
@@ -134,11 +134,17 @@ def monocular_predictions(scene: Scene, predictor) -> dict[int, dict[str, Predic
 
 def evaluate(ctx: Context, scene: Scene, methods) -> list[dict]:
     """Rows ``{frame, light, method, iou, temporal_err, failed}`` of ``methods`` on ``scene`` (one per
-    frame, light and method), scored against the clean world (module docstring)."""
+    frame, light and method), scored against the clean world (module docstring); the hull's rows also
+    hold its camera diagnostics (``seeing``, ``directions``, ``coverage_min``) for the failure flags."""
     preds: dict[int, dict[str, Prediction]] = {f: {} for f in scene.frames}
+    diagnostics = {}
     if "hull" in methods:
-        for f, p in hull_predictions(scene, ctx.hull, ctx.pool).items():
+        for f, (p, hf) in hull_predictions(scene, ctx.hull, ctx.pool).items():
             preds[f][HULL] = p
+            diagnostics[f] = {k: hf.record[k] for k in ("seeing", "directions")}
+            cover = {n: v for n, v in hf.record["coverage"].items() if v == v}
+            worst = min(cover, key=cover.get) if cover else None
+            diagnostics[f].update(coverage_min=cover.get(worst), worst_camera=worst)
     if any(m in MONOCULAR for m in methods):
         for f, p in monocular_predictions(scene, ctx.predictor).items():
             preds[f].update({m: v for m, v in p.items() if m in methods})
@@ -155,7 +161,8 @@ def evaluate(ctx: Context, scene: Scene, methods) -> list[dict]:
                 failed = key not in preds[f]
                 rows.append({"frame": f, "light": light, "method": m,
                              "iou": 0.0 if failed else iou, "failed": failed,
-                             "temporal_err": row.get(f"{light}/{key}_temporal_err")})
+                             "temporal_err": row.get(f"{light}/{key}_temporal_err"),
+                             **(diagnostics.get(f, {}) if m == "hull" else {})})
     return rows
 
 

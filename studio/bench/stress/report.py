@@ -100,6 +100,27 @@ def markdown(doc: dict, rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def hull_flag_check(doc: dict, limits=LIMITS) -> list[dict]:
+    """How the hull's failure flags (:data:`studio.pipeline.flags.RULES`) catch the sweep levels' hull frames
+    whose IoU is below each of ``limits``: precision, recall, flagged and bad, over every hull row."""
+    from studio.pipeline.flags import RULES, fired
+
+    rows = [r for s in doc["sweeps"] for lv in s["levels"] for r in lv["rows"]
+            if r["method"] == "hull" and "seeing" in r]
+    out = []
+    for rule in [r for r in RULES if r.target == "hull"] + [None]:
+        hit = [r for r in rows if (any(fired(q, r, "hull") for q in RULES if q.target == "hull") if rule is None
+                                   else fired(rule, r, "hull"))]
+        for t in limits:
+            bad = [r for r in rows if r["iou"] is not None and r["iou"] < t]
+            both = [r for r in hit if r["iou"] is not None and r["iou"] < t]
+            out.append({"flag": rule.name if rule else "any", "threshold": rule.threshold if rule else None,
+                        "IoU below": t, "precision": len(both) / len(hit) if hit else None,
+                        "recall": len(both) / len(bad) if bad else None, "flagged": len(hit), "bad": len(bad),
+                        "rows": len(rows)})
+    return out
+
+
 def stability_section(doc: dict, rows: list[dict], charts: list[dict]) -> dict:
     """The report's "Stability" section: the failure table and one chart per sweep."""
     return {"id": "stability", "heading": "Stability",
@@ -113,13 +134,18 @@ def stability_section(doc: dict, rows: list[dict], charts: list[dict]) -> dict:
 
 
 def write_outputs(doc: dict, out: Path) -> None:
-    """Charts, failures.md and report.html into ``out``; the failure table into ``doc``."""
+    """Charts, failures.md and report.html into ``out``; the failure table and the hull flags' check into ``doc``."""
     rows = failure_table(doc)
     doc["failures"] = rows
+    doc["hull_flags"] = hull_flag_check(doc)
     charts = sweep_charts(doc, out)
     write_text_atomic(out / "failures.md", markdown(doc, rows), force=True)
     write_report(out, {"title": f"studio stress: {Path(doc['sequence']).name}", "subtitle": doc["sequence"],
                        "summary": {"frames": f"{doc['frames'][0]}-{doc['frames'][-1]}", "monocular camera": doc["camera"],
                                    "hull cameras": len(doc["hull_cameras"]), "hull grid": doc["grid"],
                                    "reference": doc["reference"], "quick": doc["quick"], "seconds": doc["seconds"]},
-                       "sections": [stability_section(doc, rows, charts)]})
+                       "sections": [stability_section(doc, rows, charts),
+                                    {"id": "hull-flags", "heading": "The hull's failure flags on the sweeps",
+                                     "text": ["Every hull frame of every level: how often the flags of studio process "
+                                              "(studio.pipeline.flags) fire where the hull's IoU is below 0.7 or 0.5."],
+                                     "table": {"rows": doc["hull_flags"]}}]})
