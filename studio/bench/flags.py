@@ -19,14 +19,15 @@ from studio.console import get_console, info, table
 TEMPORAL = "median:window=5"
 
 
-def process_sequence(seq: Path, out: Path, resolution: int, force: bool) -> dict:
-    """``studio process SEQ --no-render --temporal median:window=5`` into ``out``; the summary."""
+def process_sequence(seq: Path, out: Path, resolution: int) -> dict:
+    """``studio process SEQ --no-render --temporal median:window=5`` into ``out`` (continuing an earlier
+    run there: only what changed is redone); the summary."""
     from studio.pipeline.hull_stage import HullConfig
     from studio.pipeline.process import ProcessOptions, run_process
     from studio.pipeline.scene import SceneRequest
 
     return run_process(ProcessOptions(scene=SceneRequest(seq_dir=Path(seq)), out=Path(out), render=False,
-                                      temporal=[TEMPORAL], hull=HullConfig(resolution=resolution), force=force))
+                                      temporal=[TEMPORAL], hull=HullConfig(resolution=resolution)))
 
 
 def pooled(per_sequence: dict[str, dict]) -> dict:
@@ -52,7 +53,8 @@ def chart(results: dict, path: Path) -> Path:
 
 
 def run_bench_flags(sequences: list[Path], out: Path, work: Path, resolution: int = 128, force: bool = False) -> dict:
-    """Process every sequence, pool the flags' precision and recall, write ``out`` (JSON) and its chart."""
+    """Process every sequence, pool the flags' precision and recall, write ``out`` (JSON) and its chart
+    (``force``: overwrite them)."""
     from calib.fileio import check_writable
 
     check_writable(out, force)
@@ -60,7 +62,7 @@ def run_bench_flags(sequences: list[Path], out: Path, work: Path, resolution: in
     per_sequence, seconds = {}, {}
     for seq in sequences:
         t = time.perf_counter()
-        summary = process_sequence(seq, Path(work) / Path(seq).name, resolution, force)
+        summary = process_sequence(seq, Path(work) / Path(seq).name, resolution)
         per_sequence[str(seq)] = summary["failure_flags"]["precision_recall"]
         seconds[str(seq)] = round(time.perf_counter() - t, 1)
     results = {"per_sequence": per_sequence, "pooled": pooled(per_sequence)}

@@ -15,7 +15,7 @@ class BenchFlagsConfig:
     out: Path = arg("output JSON (a .png chart is written beside it)", default=Path("bench_flags.json"))
     work: Path = arg("where the studio process runs go (a rerun continues them)", default=Path("bench_flags_runs"))
     resolution: int = arg("the hull's voxel grid R", default=128, check=voxel_resolution)
-    force: bool = arg("overwrite the JSON and chart, and redo the runs", default=False)
+    force: bool = arg("overwrite the JSON and chart (the runs in --work are continued, never redone)", default=False)
 
 
 def run(cfg: BenchFlagsConfig) -> dict:

@@ -59,11 +59,14 @@ class Rule:
 
 RULES = (
     Rule("few_cameras", "hull", "the hull is unreliable: fewer than {t:g} hull cameras see the whole subject", 4,
-         "stress dropout sweep: the hull's IoU falls fastest below 4 cameras"),
+         "the full stress dropout sweep: IoU 0.92 with 4 cameras, 0.72 with 3"),
     Rule("few_directions", "hull", "phantom volume is likely: fewer than {t:g} distinct silhouette directions", 4,
-         "stress dropout sweep; docs/bench/recon.md: an even ring of 4 (2 directions) scores 0.81-0.85"),
+         "the stress dropout sweep (4 directions 0.92, 3 0.72); docs/bench/recon.md: an even ring of 4 "
+         "(2 directions) scores 0.81-0.85"),
     Rule("camera_disagrees", "hull", "the cameras disagree: the hull covers less than {t:.0%} of one camera's mask",
-         0.85, "stress calibration sweeps: a 1 degree rotation of one camera"),
+         0.85, "the full stress run on the demo (1,596 hull frames): recall 0.88 at catching hull IoU < 0.5, "
+               "precision 0.17 (one camera 1 degree off already lowers its coverage to 0.77, and names it, while "
+               "the hull keeps IoU 0.94)"),
     Rule("unusual_shape", "cnn", "the CNN's input is unlike its training masks (shape distance over {t:.1f})", None,
          "the 99th percentile of the training masks' distances (studio/weights/*.ood.json)"),
     Rule("light_range", "cnn", "a light outside the CNN's training range", None,
@@ -75,8 +78,9 @@ RULES = (
     Rule("disagrees_with_hull", "monocular", "IoU against the hull below {t:g}", 0.55,
          "studio bench flags on 4 synthetic sequences (8- and 6-camera hulls): IoU against the hull "
          "tracks IoU against the truth (correlation 0.999); 0.55 leaves a margin for the hull's own error"),
-    Rule("theta_side_light", "baseline_a", "baseline (a) with a light {t:g} deg or more from the camera's side",
-         50.0, "stress theta sweep: baseline (a) falls below IoU 0.5 from theta 50 to 130 deg"),
+    Rule("theta_side_light", "baseline_a", "baseline (a) with a light {t:g} deg or more round from the camera "
+         "(and as far from its back)", 50.0,
+         "the full stress theta sweep (10 deg bins): baseline (a) below IoU 0.5 from 55 to 125 deg"),
 )
 
 
@@ -238,11 +242,12 @@ def suggestions(summary: dict, flagged: list[dict], min_gain: float = 0.02, min_
 
     ref, lights = reference_name(summary), summary["light_names"]
     rows = {r["frame"]: r for r in summary["frames"]}
-    others = list(summary["methods"])
+    others = [m for m in summary["methods"] if m != "cnn_track"]  # the track is a step of the temporal methods
     groups: dict[tuple[str, str], list[int]] = {}
     for x in flagged:
-        for fl in x["flags"]:
-            groups.setdefault((fl["flag"], x["method"]), []).append(x["frame"])
+        if x["method"] in ("hull", "cnn") or x["method"].startswith("baseline"):  # not each temporal variant
+            for fl in x["flags"]:
+                groups.setdefault((fl["flag"], x["method"]), []).append(x["frame"])
     out = []
     for (flag, m), frames in sorted(groups.items()):
         if len(frames) < min_frames or (m == "hull" and ref != "truth"):

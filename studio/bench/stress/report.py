@@ -85,12 +85,13 @@ def sweep_charts(doc: dict, out: Path) -> list[dict]:
 def markdown(doc: dict, rows: list[dict]) -> str:
     """failures.md: how the run was made, and the failure table."""
     head = ["sweep", "method", "clean", "worst", "worst at"] + [f"below {t}" for t in LIMITS]
-    lines = [f"# Where the methods fail: {Path(doc['sequence']).name}", "",
+    lines = [f"# Where the methods fail: {doc['sequence']}", "",
              f"{'Quick' if doc['quick'] else 'Full'} run, frames {doc['frames'][0]}-{doc['frames'][-1]}, monocular camera "
              f"{doc['camera']}, {len(doc['hull_cameras'])} hull cameras, hull grid {doc['grid']}^3, scored against the "
              f"{doc['reference']}; {doc['seconds']:.0f} s. IoU is the mean over frames and lights; a method that "
              "gives nothing counts 0. `below 0.7` lists the levels (on the sweep's axis) where the mean IoU is "
-             "below 0.7.", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+             "below 0.7.", "", f"Where each method's IoU falls below 0.5 ('-': never):", "", condensed(doc), "",
+             "Every sweep and method:", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["sweep"], r["method"]] + [("-" if r[k] is None else f"{r[k]:.3f}") for k in ("clean", "worst")]
         cells += [r["worst at"]] + [r[f"below {t}"] for t in LIMITS]
@@ -121,6 +122,17 @@ def hull_flag_check(doc: dict, limits=LIMITS) -> list[dict]:
     return out
 
 
+def condensed(doc: dict, limit: float = 0.5) -> str:
+    """A markdown table: one row per sweep, one column per method, where its mean IoU falls below ``limit``
+    (with the sweep's axis; blank where the sweep does not touch the method)."""
+    methods = [m for m in LABELS if any(m in s["methods"] for s in doc["sweeps"])]
+    lines = ["| sweep (axis) | " + " | ".join(LABELS[m] for m in methods) + " |", "|---" * (len(methods) + 1) + "|"]
+    for s in doc["sweeps"]:
+        cells = [below(s, m, limit) if m in s["methods"] else "" for m in methods]
+        lines.append(f"| {s['name']} ({s['xlabel']}) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def stability_section(doc: dict, rows: list[dict], charts: list[dict]) -> dict:
     """The report's "Stability" section: the failure table and one chart per sweep."""
     return {"id": "stability", "heading": "Stability",
@@ -133,12 +145,17 @@ def stability_section(doc: dict, rows: list[dict], charts: list[dict]) -> dict:
             "charts": charts}
 
 
-def write_outputs(doc: dict, out: Path) -> None:
-    """Charts, failures.md and report.html into ``out``; the failure table and the hull flags' check into ``doc``."""
+def write_outputs(doc: dict, out: Path, t0: float | None = None) -> None:
+    """Charts, failures.md and report.html into ``out``; the failure table, the hull flags' check and (from
+    ``t0``, a ``time.perf_counter()``) the seconds of the whole run, charts included, into ``doc``."""
+    import time
+
     rows = failure_table(doc)
     doc["failures"] = rows
     doc["hull_flags"] = hull_flag_check(doc)
     charts = sweep_charts(doc, out)
+    if t0 is not None:
+        doc["seconds"] = round(time.perf_counter() - t0, 1)
     write_text_atomic(out / "failures.md", markdown(doc, rows), force=True)
     write_report(out, {"title": f"studio stress: {Path(doc['sequence']).name}", "subtitle": doc["sequence"],
                        "summary": {"frames": f"{doc['frames'][0]}-{doc['frames'][-1]}", "monocular camera": doc["camera"],

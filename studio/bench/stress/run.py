@@ -213,7 +213,7 @@ def run_stress(opts: StressOptions) -> dict:
                "frames": ctx.scene.frames, "camera": scene.mono, "hull_cameras": scene.hull_cameras,
                "grid": opts.grid, "checkpoint": str(predictor.path), "seed": opts.seed, "sweeps": results}
         doc["seconds"] = round(time.perf_counter() - t0, 1)
-        write_outputs(doc, out)
+        write_outputs(doc, out, t0)
         write_json_atomic(out / "stress.json", doc, force=True)
     info(f"stress: done in {doc['seconds']:.0f} s; report in {folder.out / 'report.html'}")
     return doc
