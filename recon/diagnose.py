@@ -98,7 +98,8 @@ def sees_whole(mask) -> bool:
 
 def silhouette_directions(cameras: list[Camera], target, up=(0.0, 0.0, 1.0), tol_deg: float = 15.0) -> int:
     """How many distinct silhouette directions ``cameras`` give on ``target`` (3,) world: their
-    azimuths about ``up`` modulo 180 degrees, merged when closer than ``tol_deg``."""
+    azimuths about ``up`` modulo 180 degrees, counted at ``tol_deg`` resolution (a direction less than
+    ``tol_deg`` from the last one counted adds nothing), so a ring of 16 counts 8 at 15 degrees."""
     up = np.asarray(up, float) / np.linalg.norm(up)
     angles = []
     for cam in cameras:
@@ -112,5 +113,10 @@ def silhouette_directions(cameras: list[Camera], target, up=(0.0, 0.0, 1.0), tol
     if not angles:
         return 0
     a = np.sort(angles)
-    gaps = np.diff(np.concatenate([a, [a[0] + 180.0]]))
-    return max(1, int((gaps >= tol_deg).sum()))
+    count, last = 1, a[0]
+    for x in a[1:]:  # greedy: a new direction at least tol_deg from the last one counted
+        if x - last >= tol_deg:
+            count, last = count + 1, x
+    if count > 1 and a[0] + 180.0 - last < tol_deg:  # the last one wraps round onto the first
+        count -= 1
+    return count

@@ -98,7 +98,7 @@ def test_flags_fire_on_a_dropped_camera_a_bend_and_a_side_light(bent, tmp_path):
     ff = json.loads((out / "scores.json").read_text())["failure_flags"]
     got = {(x["frame"], x["method"]): {f["flag"] for f in x["flags"]} for x in ff["frames"]}
     for f in (0, 1):
-        assert "few_cameras" in got[(f, "hull")]              # 3 hull cameras: one of four dropped
+        assert "few_cameras" in got[(f, "hull")]              # 3 of the 5 cameras: fewer than 4
         assert "theta_side_light" in got[(f, "baseline_a")]   # theta = 90 degrees
         assert "unusual_shape" in got[(f, "cnn")]             # bent over by 90 degrees
 

@@ -151,6 +151,16 @@ def summarise(rows: list[dict], methods) -> dict:
     return out
 
 
+def _label(level: Level, rows: list[dict]) -> str:
+    """The level's label; a dropout level's also says its layout: the distinct silhouette directions its
+    cameras give (:func:`recon.diagnose.silhouette_directions`, the median over frames). A staggered
+    ring of up to 8 gives one per camera; an even ring of an even number, half as many."""
+    dirs = [r["directions"] for r in rows if r["method"] == "hull" and "directions" in r]
+    if level.n_cameras is None or not dirs:
+        return level.label
+    return f"{level.label}, {int(np.median(dirs))} directions"
+
+
 def run_sweeps(ctx: Context, sweeps: list[Sweep], predictor, opts: StressOptions, out: Path) -> list[dict]:
     """Every level of ``sweeps`` -> the sweeps' results (levels with their per-method summaries and rows)."""
     n_hull = len(ctx.scene.hull_cameras)
@@ -184,7 +194,7 @@ def run_sweeps(ctx: Context, sweeps: list[Sweep], predictor, opts: StressOptions
         levels = []
         for lv in s.levels:
             rows, seconds = cache[("light", lv.light) if lv.light is not None else _key(lv, n_hull)]
-            levels.append({"x": lv.x, "label": lv.label, "seconds": round(seconds, 2),
+            levels.append({"x": lv.x, "label": _label(lv, rows), "seconds": round(seconds, 2),
                            "methods": summarise(rows, s.methods),
                            "rows": [r for r in rows if r["method"] in s.methods]})
         results.append({"name": s.name, "title": s.title, "xlabel": s.xlabel, "categorical": s.categorical,
