@@ -87,17 +87,27 @@ def _torch_setup(s: TrainSettings):
 
 def evaluate_loss(model, split, idx, variant: str, batch_size: int, device: str, prior: bool = False) -> float:
     """Mean L1 loss of ``model`` over entries ``idx`` of ``split`` (no gradients)."""
+    return evaluate(model, split, idx, variant, batch_size, device, prior)[0]
+
+
+def evaluate(model, split, idx, variant: str, batch_size: int, device: str, prior: bool = False) -> tuple[float, float]:
+    """(mean L1 loss, mean IoU@0.5 against the target) of ``model`` over entries ``idx`` of ``split``
+    (no gradients; entries whose IoU is undefined are left out of the mean)."""
     import torch
 
+    from reports.metrics import defined_mean, iou
+
     model.eval()
-    total, count = 0.0, 0
+    total, count, ious = 0.0, 0, []
     with torch.no_grad():
         for s in range(0, len(idx), batch_size):
             x, y = batch_inputs(split, idx[s:s + batch_size], variant, prior=prior)
             pred = model(torch.from_numpy(x).to(device))
             total += float(torch.abs(pred - torch.from_numpy(y).to(device)).mean()) * len(x)
             count += len(x)
-    return total / max(count, 1)
+            occ, ref = (pred.cpu().numpy()[:, 0] + 1) / 2, y[:, 0] > 0
+            ious += [iou(o, r) for o, r in zip(occ, ref)]
+    return total / max(count, 1), float(defined_mean(ious)) if ious else float("nan")
 
 
 def _load_train(data_roots, cfg: ModelConfig, s: TrainSettings):
@@ -187,6 +197,10 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
     data = str(data_roots[0]) if len(data_roots) == 1 else [str(r) for r in data_roots]
     meta = {"data": data, "settings": asdict(s), "pad": dcfg[0]["pad"],
             "dataset": dcfg[0] if len(dcfg) == 1 else dcfg}
+    if init is not None and not state.history:  # where the fine-tune starts, on the same validation entries
+        l1, v_iou = evaluate(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device, cfg.prior)
+        meta["init"] = {"checkpoint": str(init), "val_l1": l1, "val_iou": v_iou}
+        info(f"before training ({Path(init).name}): val L1 {l1:.4f}, val IoU {v_iou:.3f}")
     started = time.perf_counter()
     while state.epoch < s.epochs and state.bad_epochs < s.patience:
         if s.max_steps and state.step >= s.max_steps:
@@ -195,9 +209,9 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
         if s.reload and state.epoch:
             split, tr_idx, va_idx = _load_train(data_roots, cfg, s)  # pick up shards written meanwhile
         train_loss = _run_epoch(model, opt, split, tr_idx, cfg, s, state)
-        val = evaluate_loss(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device, cfg.prior)
+        val, val_iou = evaluate(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device, cfg.prior)
         _update_state(state, val, train_loss, time.perf_counter() - t0, s.min_rel_improvement)
-        state.history[-1].update(n_train=int(len(tr_idx)), n_val=int(len(va_idx)))
+        state.history[-1].update(n_train=int(len(tr_idx)), n_val=int(len(va_idx)), val_iou=val_iou)
         if state.best_epoch == state.epoch:
             save_checkpoint(out, model, cfg, meta={**meta, "epoch": state.epoch, "val_l1": val,
                                                    "history": state.history})
@@ -206,7 +220,7 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
                         train_state={"state": asdict(state), "optimizer": opt.state_dict()})
         h = state.history[-1]
         info(f"epoch {h['epoch']} ({h['n_train']} entries): train L1 {h['train_l1']:.4f}, val L1 {h['val_l1']:.4f} "
-             f"(best {state.best_val:.4f} at epoch {state.best_epoch}), {h['seconds']:.0f} s")
+             f"(best {state.best_val:.4f} at epoch {state.best_epoch}), val IoU {h['val_iou']:.3f}, {h['seconds']:.0f} s")
         if s.max_minutes and time.perf_counter() - started >= 60 * s.max_minutes:
             info(f"stopping: the {s.max_minutes:g}-minute budget is spent (--resume continues)")
             break
@@ -249,7 +263,9 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
         batches = batches[: max(0, s.max_steps - state.step)]
     model.train()
     total = 0.0
-    for b in progress(batches, total=len(batches), description=f"epoch {state.epoch}"):
+    last = state.history[-1].get("val_iou") if state.history else None
+    shown = f"epoch {state.epoch}" + (f" (val IoU {last:.3f})" if last is not None else "")
+    for b in progress(batches, total=len(batches), description=shown):
         flip = rng.random(len(b)) < 0.5 if s.flip else None
         x, y = batch_inputs(split, b, cfg.illumination, flip, cfg.prior)
         pred = model(torch.from_numpy(x).to(s.device))

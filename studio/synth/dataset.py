@@ -153,18 +153,27 @@ def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig, truth=No
     ``truth``: the pose's (g, h) from :func:`studio.synth.sequence.subject_truth`, when already known.
     """
     image = rasterize_silhouette(verts, faces, camera)
+    return mask_entry(image, camera, verts, faces, light, cfg, truth)
+
+
+def mask_entry(image, camera: Camera, verts, faces, light, cfg: DatasetConfig, truth=None,
+               floor: Plane = Plane.floor()) -> dict | None:
+    """One training entry from the (H, W) bool mask ``image`` of ``camera`` and the target mesh ``verts``
+    (V, 3) world, ``faces`` (F, 3) (the true mesh; for ``studio adapt``, a visual hull), or None if the
+    mask, the canonical mask or the shadow is cut off or empty. ``truth``: the subject's (g, h), default
+    the mesh's own."""
     if image.sum() < 50 or _touches_border(image):
         return None
-    g_true, h_true = truth or subject_truth(verts, faces, Plane.floor())
+    g_true, h_true = truth or subject_truth(verts, faces, floor)
     if cfg.root == "true":
         g, h = np.asarray(g_true, float), float(h_true)
     else:
         try:
-            est = estimate_subject(image, camera)
+            est = estimate_subject(image, camera, floor)
         except InputError:
             return None
         g, h = est.g, est.h
-    frame = CanonicalFrame(g, h, n=cfg.n, pad=cfg.pad)
+    frame = CanonicalFrame(g, h, n=cfg.n, pad=cfg.pad, up=floor.normal)
     canon = canonical_mask(image, camera, frame) >= 0.5
     shadow = rasterize_silhouette(verts, faces, frame.camera(light))
     if _touches_border(canon) or _touches_border(shadow) or not shadow.any():
