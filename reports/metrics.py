@@ -106,12 +106,41 @@ def root_errors(g, h, g_true, h_true, up=(0.0, 0.0, 1.0)) -> dict[str, float | n
     return {"g_err_cm": _scalar(g_err), "h_err_pct": _scalar(h_err)}
 
 
+THIN_OPENING = 5  # texels: the disc whose opening removes the thin parts (limbs, a neck, gaps between legs)
+THIN_MARGIN = 2   # texels the thin parts are grown by, so that a prediction's near-misses count there
+
+
+def thin_region(ref, size: int = THIN_OPENING, margin: int = THIN_MARGIN) -> np.ndarray:
+    """(..., H, W) bool: where the reference's thin parts are: the pixels that an opening by a
+    ``size`` x ``size`` disc removes from it, grown by ``margin`` pixels into the background (not into
+    the thick parts, which the overall IoU already scores)."""
+    import cv2
+
+    r = np.asarray(ref, bool)
+    flat = r.reshape(-1, *r.shape[-2:]).astype(np.uint8)
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin + 1, 2 * margin + 1))
+    out = []
+    for m in flat:
+        thick = cv2.morphologyEx(m, cv2.MORPH_OPEN, disc)
+        out.append(cv2.dilate(m & (1 - thick), grow) & (1 - thick))
+    return np.stack(out).astype(bool).reshape(r.shape)
+
+
+def thin_iou(pred, ref, threshold: float = 0.5) -> float | np.ndarray:
+    """IoU within the reference's thin parts (:func:`thin_region`): the limb-level score. NaN where the
+    reference has no thin part, or neither mask has a pixel there."""
+    region = thin_region(ref)
+    return iou(pred, ref, threshold, where=region)
+
+
 def mask_scores(pred, ref, thresholds=PAPER_THRESHOLDS) -> dict[str, float | np.ndarray]:
-    """All canonical-space scores at once: ``{"rmse", "iou@0.5", "dice@0.5", "iou@0.95", ...}``."""
+    """All canonical-space scores at once: ``{"rmse", "iou@0.5", "dice@0.5", "iou@0.95", ..., "iou_thin@0.5"}``."""
     out = {"rmse": rmse(pred, ref)}
     for t in thresholds:
         out[f"iou@{t:g}"] = iou(pred, ref, t)
         out[f"dice@{t:g}"] = dice(pred, ref, t)
+    out["iou_thin@0.5"] = thin_iou(pred, ref)
     return out
 
 

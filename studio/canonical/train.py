@@ -1,4 +1,5 @@
-"""Training the canonical shadow CNN: L1 loss, Adam, 10% validation, early stopping, resume.
+"""Training the canonical shadow CNN: L1 loss (or L1 plus soft Dice), Adam (constant or cosine learning
+rate), 10% validation, early stopping, resume.
 
 Every epoch writes ``<out>`` (the best weights so far, small, for shipping) and
 ``<out stem>.last.pt`` (weights, optimizer, history: what ``--resume`` continues from).
@@ -42,6 +43,44 @@ class TrainSettings:
     seed: int = 0
     device: str = "cpu"
     threads: int = 2
+    loss: str = "l1"            # "l1", or "l1+dice": plus DICE_WEIGHT x soft Dice loss on the occupancy
+    schedule: str = "constant"  # "constant", or "cosine": lr * (1 + cos(pi * step / max_steps)) / 2
+
+    def __post_init__(self):
+        if self.loss not in LOSSES:
+            raise InputError(f"train: --loss must be one of {', '.join(LOSSES)}, got {self.loss!r}")
+        if self.schedule not in SCHEDULES:
+            raise InputError(f"train: --schedule must be one of {', '.join(SCHEDULES)}, got {self.schedule!r}")
+        if self.schedule == "cosine" and self.max_steps <= 0:
+            raise InputError("train: --schedule cosine needs --max-steps (the length of the cosine)")
+
+
+LOSSES = ("l1", "l1+dice")
+SCHEDULES = ("constant", "cosine")
+DICE_WEIGHT = 0.5  # the soft Dice term's weight beside L1 (L1 is on [-1, 1] targets)
+
+
+def loss_of(pred, target, kind: str = "l1"):
+    """The training loss of (B, 1, N, N) network outputs ``pred`` against targets in [-1, 1]: the mean L1,
+    plus for ``l1+dice`` ``DICE_WEIGHT`` times the soft Dice loss 1 - 2|P Y| / (|P| + |Y|) on the
+    occupancies (the mean over the batch; an IoU-aware term that L1 lacks: a thin limb costs L1
+    little, and Dice much)."""
+    import torch
+
+    l1 = torch.abs(pred - target).mean()
+    if kind == "l1":
+        return l1
+    p, y = (pred.clamp(-1, 1) + 1) / 2, (target + 1) / 2
+    inter = (p * y).sum(dim=(1, 2, 3))
+    soft_dice = 1 - (2 * inter + 1.0) / (p.sum(dim=(1, 2, 3)) + y.sum(dim=(1, 2, 3)) + 1.0)
+    return l1 + DICE_WEIGHT * soft_dice.mean()
+
+
+def scheduled_lr(s: TrainSettings, step: int) -> float:
+    """The learning rate at optimiser step ``step``."""
+    if s.schedule == "cosine":
+        return s.lr * 0.5 * (1 + math.cos(math.pi * min(step, s.max_steps) / s.max_steps))
+    return s.lr
 
 
 @dataclass
@@ -251,7 +290,8 @@ def _update_state(state: TrainState, val: float, train_loss: float, seconds: flo
 
 
 def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, state: TrainState) -> float:
-    """One pass over ``tr_idx`` in a seeded random order; returns the mean training L1."""
+    """One pass over ``tr_idx`` in a seeded random order; returns the mean training loss (L1, or L1 plus
+    the Dice term)."""
     import torch
 
     rng = np.random.default_rng([s.seed, state.epoch])
@@ -269,7 +309,9 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
         flip = rng.random(len(b)) < 0.5 if s.flip else None
         x, y = batch_inputs(split, b, cfg.illumination, flip, cfg.prior)
         pred = model(torch.from_numpy(x).to(s.device))
-        loss = torch.abs(pred - torch.from_numpy(y).to(s.device)).mean()
+        loss = loss_of(pred, torch.from_numpy(y).to(s.device), s.loss)
+        for group in opt.param_groups:
+            group["lr"] = scheduled_lr(s, state.step)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -292,5 +334,6 @@ def run_train(cfg) -> TrainState:
         raise InputError(f"train: {e}") from None
     settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,
                              max_train=cfg.max_train, max_steps=cfg.max_steps, max_minutes=cfg.max_minutes,
-                             epoch_size=cfg.epoch_size, seed=cfg.seed, device=cfg.device, threads=cfg.threads)
+                             epoch_size=cfg.epoch_size, seed=cfg.seed, device=cfg.device, threads=cfg.threads,
+                             loss=cfg.loss, schedule=cfg.schedule)
     return train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume, init=cfg.init)

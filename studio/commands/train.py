@@ -32,6 +32,9 @@ class TrainConfig:
     max_steps: int = arg("stop after this many optimiser steps (0 = no limit)", default=0)
     max_minutes: float = arg("stop after the epoch that ends past this many minutes (0 = no limit)", default=0.0)
     epoch_size: int = arg("entries per epoch, a fresh random subset each (0 = a full pass)", default=0)
+    loss: Literal["l1", "l1+dice"] = arg("training loss: L1, or L1 plus 0.5 x soft Dice (IoU-aware)", default="l1")
+    schedule: Literal["constant", "cosine"] = arg("learning rate: constant, or a cosine from --lr to 0 over "
+                                                  "--max-steps", default="constant")
     device: str = arg("torch device: cpu, cuda, cuda:1", default="cpu")
     threads: int = arg("CPU threads for torch", default=2)
     seed: int = arg("random seed (validation split, order, init)", default=0)
@@ -47,4 +50,4 @@ def run(cfg: TrainConfig):
     return run_train(cfg)
 
 
-COMMANDS = [Command(("train",), TrainConfig, run, help="train the canonical shadow CNN (L1, Adam, early stopping)")]
+COMMANDS = [Command(("train",), TrainConfig, run, help="train the canonical shadow CNN (L1 or L1 + Dice, Adam, early stopping)")]

@@ -24,7 +24,8 @@ def test_thresholds_apply_to_soft_predictions():
     assert iou(pred, ref, 0.95) == 1.0
     assert iou(pred, ref, 0.99) == 0.0  # nothing reaches 0.99: empty vs non-empty
     scores = mask_scores(pred, ref)
-    assert set(scores) == {"rmse", "iou@0.5", "dice@0.5", "iou@0.95", "dice@0.95", "iou@0.99", "dice@0.99"}
+    assert set(scores) == {"rmse", "iou@0.5", "dice@0.5", "iou@0.95", "dice@0.95", "iou@0.99", "dice@0.99",
+                           "iou_thin@0.5"}
 
 
 def test_two_empty_masks_have_no_score_and_batches_give_one_value_each():
@@ -75,3 +76,19 @@ def test_summaries_and_bins():
     b = binned_mean([1, 2, 3, 10], [5, 6, 15, 180], np.arange(0, 181, 10))
     assert b["mean"][0] == 1.5 and b["mean"][1] == 3 and b["mean"][17] == 10  # 180 falls in the last bin
     assert b["count"].sum() == 4 and np.isnan(b["mean"][5])
+
+
+def test_thin_parts_are_the_limbs_an_opening_removes():
+    from reports.metrics import thin_iou, thin_region
+
+    yy, xx = np.mgrid[:40, :40]
+    ref = ((yy - 20) / 15) ** 2 + ((xx - 18) / 6) ** 2 <= 1  # a torso 12 px wide: survives a 5 px opening
+    ref[15:17, 24:36] = True  # an arm 2 px thick: removed by it
+    region = thin_region(ref)
+    assert region[16, 30] and not region[20, 17]  # the arm, not the torso
+    blob = ref.copy()
+    blob[15:17, 24:36] = False  # a prediction that misses the arm
+    assert thin_iou(ref, ref) == 1.0
+    assert thin_iou(blob, ref) < 0.2 and iou(blob, ref) > 0.85  # the overall IoU hardly notices
+    empty = np.zeros((40, 40), bool)
+    assert np.isnan(thin_iou(empty, empty))  # nothing to compare: undefined, not perfect

@@ -113,3 +113,38 @@ def test_trains_on_two_datasets_together_and_refuses_another_frame(data, tmp_pat
     generate_dataset(padded, StandInSource(), replace(cfg, pad=1.5), n_train=16, n_test=1)
     with pytest.raises(InputError, match="pad"):
         train([data, padded], tmp_path / "m2.pt", MODEL, TrainSettings(max_steps=1, threads=1))
+
+
+def test_dice_loss_is_zero_for_a_perfect_prediction_and_costs_a_missed_limb_more_than_l1():
+    from studio.canonical.train import loss_of
+
+    y = -torch.ones(1, 1, 32, 32)
+    y[..., 4:28, 12:20] = 1.0   # a body
+    y[..., 10:12, 20:30] = 1.0  # a thin arm
+    assert float(loss_of(y.clone(), y, "l1+dice")) < 1e-3
+    missed = y.clone()
+    missed[..., 10:12, 20:30] = -1.0
+    l1 = float(loss_of(missed, y, "l1"))
+    assert float(loss_of(missed, y, "l1+dice")) > 1.5 * l1  # the Dice term adds half again for the arm
+
+
+def test_cosine_schedule_and_its_checks():
+    from calib.errors import InputError
+    from studio.canonical.train import scheduled_lr
+
+    s = TrainSettings(lr=1e-3, max_steps=100, schedule="cosine")
+    assert scheduled_lr(s, 0) == pytest.approx(1e-3)
+    assert scheduled_lr(s, 50) == pytest.approx(5e-4)
+    assert scheduled_lr(s, 100) == pytest.approx(0.0, abs=1e-12)
+    assert scheduled_lr(TrainSettings(lr=1e-3), 70) == 1e-3
+    with pytest.raises(InputError, match="max-steps"):
+        TrainSettings(schedule="cosine")
+    with pytest.raises(InputError, match="--loss"):
+        TrainSettings(loss="l2")
+
+
+def test_trains_with_dice_and_cosine(data, tmp_path):
+    state = train(data, tmp_path / "m.pt", MODEL, TrainSettings(max_steps=2, batch_size=8, threads=1, loss="l1+dice",
+                                                                 schedule="cosine"))
+    assert state.step == 2 and np.isfinite(state.history[-1]["train_l1"])
+    assert 0.0 <= state.history[-1]["val_iou"] <= 1.0 or np.isnan(state.history[-1]["val_iou"])
