@@ -2,8 +2,9 @@
 
 For every entry: the CNN's canonical shadow, baseline (a)'s (planar homography) and
 baseline (b)'s (inflated silhouette), all scored against the true mesh's canonical shadow
-on the same canonical frame (RMSE, IoU and Dice at 0.5 / 0.95 / 0.99), and Dice in 18
-theta bins of 10 degrees.
+on the same canonical frame (RMSE, IoU and Dice at 0.5 / 0.95 / 0.99, and the IoU on the truth's
+thin parts, ``iou_thin@0.5``: :func:`reports.metrics.thin_iou`), and Dice in 18 theta bins of 10
+degrees.
 """
 
 from __future__ import annotations
@@ -72,6 +73,7 @@ def score(preds: dict[str, np.ndarray], ref, theta) -> dict:
 def markdown_table(result: dict) -> str:
     """The Table 3 analog as Markdown (mean ± std)."""
     keys = ["rmse"] + [f"{m}@{t:g}" for t in result["thresholds"] for m in ("iou", "dice")]
+    keys += [k for k in ("iou_thin@0.5",) if all(k in r["summary"] for r in result["methods"].values())]
     lines = ["| method | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
     for name, r in result["methods"].items():
         cells = [f"{r['summary'][k]['mean']:.3f} ± {r['summary'][k]['std']:.3f}" for k in keys]
