@@ -124,7 +124,7 @@ def run_adapt(opts: AdaptOptions):
     n = write_take(data, scene, hulls, names, opts.lights, cfg.n, pad, opts.seed)
     info(f"adapt: {n} entries from {len(hulls)} frames x {len(names)} cameras x {opts.lights} lights "
          f"({time.perf_counter() - t0:.0f} s); fine-tuning {base.name} for at most {opts.minutes:g} min")
-    left = max(0.5, opts.minutes - (time.perf_counter() - t0) / 60)
+    left = round(max(0.5, opts.minutes - (time.perf_counter() - t0) / 60), 1)
     settings = TrainSettings(epochs=1000, batch_size=opts.batch_size, lr=opts.lr, patience=3, max_minutes=left,
                              epoch_size=min(n, 60 * 16 * 2), reload=False, seed=opts.seed, threads=opts.threads)
     state = train(data, out, cfg, settings, init=base)
