@@ -90,10 +90,15 @@ def hull_coverage(vertices, faces, cameras: list[Camera], masks) -> dict[str, fl
     return out
 
 
+def touches_border(mask) -> bool:
+    """Whether ``mask`` ((H, W), nonzero = subject) has a pixel on the image border (the subject is cut)."""
+    m = np.asarray(mask, bool)
+    return bool(m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())
+
+
 def sees_whole(mask) -> bool:
     """Whether ``mask`` ((H, W) bool) holds the subject whole: non-empty, and not touching the image border."""
-    m = np.asarray(mask, bool)
-    return bool(m.any()) and not (m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())
+    return bool(np.asarray(mask, bool).any()) and not touches_border(mask)
 
 
 def silhouette_directions(cameras: list[Camera], target, up=(0.0, 0.0, 1.0), tol_deg: float = 15.0) -> int:

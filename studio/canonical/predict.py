@@ -43,7 +43,7 @@ class CanonicalPrediction:
     theta: np.ndarray
 
 
-def _stored_pad(blob: dict, path: Path, default: float) -> float:
+def stored_pad(blob: dict, path: Path, default: float) -> float:
     """The checkpoint's ``meta["pad"]`` (texture side / height), or ``default``; InputError if it is not > 0."""
     meta = blob.get("meta", {})
     pad = meta.get("pad", default) if isinstance(meta, dict) else None
@@ -65,7 +65,7 @@ class ShadowPredictor:
             raise InputError(f"{path}: CNN weights not found" + (
                 "" if checkpoint else " (the shipped model is missing; pass --checkpoint)"))
         self.model, self.cfg, blob = load_model(path, device=device)
-        self.device, self.pad, self.path, self.flip = device, _stored_pad(blob, path, pad), path, flip
+        self.device, self.pad, self.path, self.flip = device, stored_pad(blob, path, pad), path, flip
         wanted = 1 + n_channels(self.cfg.illumination) + self.cfg.prior
         if self.cfg.in_channels != wanted:
             raise InputError(f"{path}: the model reads {self.cfg.in_channels} input channels, but its "

@@ -16,6 +16,7 @@ import numpy as np
 
 from calib.errors import InputError
 from calib.fileio import check_writable
+from reports.metrics import defined_mean, iou
 from studio.canonical.checkpoint import describe_difference, read_checkpoint, save_checkpoint
 from studio.canonical.data import concat_splits, dataset_config, load_split
 from studio.canonical.inputs import batch_inputs
@@ -133,8 +134,6 @@ def evaluate(model, split, idx, variant: str, batch_size: int, device: str, prio
     """(mean L1 loss, mean IoU@0.5 against the target) of ``model`` over entries ``idx`` of ``split``
     (no gradients; entries whose IoU is undefined are left out of the mean)."""
     import torch
-
-    from reports.metrics import defined_mean, iou
 
     model.eval()
     total, count, ious = 0.0, 0, []

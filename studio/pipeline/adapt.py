@@ -27,6 +27,7 @@ import numpy as np
 
 from calib.errors import InputError
 from calib.fileio import atomic_path, check_writable, write_json_atomic
+from calib.virtual import DEFAULT_PAD
 from studio.canonical.data import DATASET_VERSION, pack_entries, shard_path
 from studio.canonical.light_sampling import appc_lights
 from studio.console import info, progress
@@ -35,6 +36,7 @@ from studio.pipeline.pool import FramePool
 from studio.pipeline.scene import Scene, SceneRequest, build_scene
 
 MIN_FRAMES = 4  # fewer cannot hold a frame out for validation and still train
+EPOCH_ENTRIES = 1920  # entries per epoch (120 batches of 16: about 45 s here), so the budget and patience bite often
 
 
 @dataclass
@@ -103,14 +105,14 @@ def write_take(root: Path, scene: Scene, hulls: dict[int, HullFrame], names: lis
 def run_adapt(opts: AdaptOptions):
     """Build the take's entries and fine-tune (module docstring); returns the training state."""
     from studio.canonical.checkpoint import read_checkpoint
-    from studio.canonical.predict import DEFAULT_WEIGHTS, _stored_pad
+    from studio.canonical.predict import DEFAULT_WEIGHTS, stored_pad
     from studio.canonical.train import TrainSettings, train
 
     t0 = time.perf_counter()
     out = check_writable(opts.out, opts.force)
     base = Path(opts.checkpoint or DEFAULT_WEIGHTS)
     blob = read_checkpoint(base)
-    cfg, pad = blob["config"], _stored_pad(blob, base, 1.3)
+    cfg, pad = blob["config"], stored_pad(blob, base, DEFAULT_PAD)
     scene = build_scene(SceneRequest(seq_dir=opts.seq_dir, cameras=opts.cameras, frames=opts.frames))
     names = list(opts.inputs or scene.seq.names)
     for name in names:
@@ -126,7 +128,7 @@ def run_adapt(opts: AdaptOptions):
          f"({time.perf_counter() - t0:.0f} s); fine-tuning {base.name} for at most {opts.minutes:g} min")
     left = round(max(0.5, opts.minutes - (time.perf_counter() - t0) / 60), 1)
     settings = TrainSettings(epochs=1000, batch_size=opts.batch_size, lr=opts.lr, patience=3, max_minutes=left,
-                             epoch_size=min(n, 60 * 16 * 2), reload=False, seed=opts.seed, threads=opts.threads)
+                             epoch_size=min(n, EPOCH_ENTRIES), reload=False, seed=opts.seed, threads=opts.threads)
     state = train(data, out, cfg, settings, init=base)
     best = state.history[state.best_epoch] if state.best_epoch >= 0 else {}
     info(f"adapt: wrote {out} (epoch {state.best_epoch}: validation IoU {best.get('val_iou', float('nan')):.3f} on "

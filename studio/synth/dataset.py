@@ -30,6 +30,7 @@ from calib.errors import InputError
 from calib.fileio import atomic_path, write_json_atomic
 from calib.plane import Plane
 from calib.virtual import CanonicalFrame
+from recon.diagnose import touches_border
 from recon.raster import rasterize_silhouette
 from studio.canonical.canonicalize import canonical_mask, estimate_subject
 from studio.canonical.data import DATASET_VERSION, SPLIT_CODES, pack_entries, shard_path
@@ -143,10 +144,6 @@ def sample_camera(rng, verts, hip, cfg: DatasetConfig, azimuth: float) -> Camera
     return Camera.look_at(C, target, K=K, image_size=(w, h), dist=dist)
 
 
-def _touches_border(mask) -> bool:
-    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
-
-
 def make_entry(verts, faces, camera: Camera, light, cfg: DatasetConfig, truth=None) -> dict | None:
     """One training entry for ``verts`` (V, 3) world, ``faces`` (F, 3), or None if something is cut off.
 
@@ -162,7 +159,7 @@ def mask_entry(image, camera: Camera, verts, faces, light, cfg: DatasetConfig, t
     (V, 3) world, ``faces`` (F, 3) (the true mesh; for ``studio adapt``, a visual hull), or None if the
     mask, the canonical mask or the shadow is cut off or empty. ``truth``: the subject's (g, h), default
     the mesh's own."""
-    if image.sum() < 50 or _touches_border(image):
+    if image.sum() < 50 or touches_border(image):
         return None
     g_true, h_true = truth or subject_truth(verts, faces, floor)
     if cfg.root == "true":
@@ -176,7 +173,7 @@ def mask_entry(image, camera: Camera, verts, faces, light, cfg: DatasetConfig, t
     frame = CanonicalFrame(g, h, n=cfg.n, pad=cfg.pad, up=floor.normal)
     canon = canonical_mask(image, camera, frame) >= 0.5
     shadow = rasterize_silhouette(verts, faces, frame.camera(light))
-    if _touches_border(canon) or _touches_border(shadow) or not shadow.any():
+    if touches_border(canon) or touches_border(shadow) or not shadow.any():
         return None
     geom = light_geometry(light, camera.center, frame.center)
     illum = illumination_channels(geom, cfg.n, "light")[0] >= 0.5

@@ -18,7 +18,7 @@ from studio.synth.sequence import SequenceSpec, write_sequence
 def body_character(character: str, motion: str | None, pose: str | None, proportions: dict | None):
     """The :class:`studio.synth.character.Character` of one BODIES entry."""
     if proportions is None:
-        return make_character(character, motion, pose=pose) if pose else make_character(character, motion)
+        return make_character(character, motion, pose=pose)
     from studio.synth.makehuman import MakeHumanCharacter, body_params
     from studio.synth.makehuman.proportions import Proportions
 

@@ -90,7 +90,7 @@ def markdown(doc: dict, rows: list[dict]) -> str:
              f"{doc['camera']}, {len(doc['hull_cameras'])} hull cameras, hull grid {doc['grid']}^3, scored against the "
              f"{doc['reference']}; {doc['seconds']:.0f} s. IoU is the mean over frames and lights; a method that "
              "gives nothing counts 0. `below 0.7` lists the levels (on the sweep's axis) where the mean IoU is "
-             "below 0.7.", "", f"Where each method's IoU falls below 0.5 ('-': never):", "", condensed(doc), "",
+             "below 0.7.", "", "Where each method's IoU falls below 0.5 ('-': never):", "", condensed(doc), "",
              "Every sweep and method:", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [r["sweep"], r["method"]] + [("-" if r[k] is None else f"{r[k]:.3f}") for k in ("clean", "worst")]

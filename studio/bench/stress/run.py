@@ -119,7 +119,7 @@ def light_rows(ctx: Context, levels: list[Level]) -> dict[int, list[dict]]:
         h = float(np.mean([hf.h for hf in ctx.clean_hulls.values()]))
     lights = _lights_around(g, scene.seq.rig[scene.mono].center, levels, h)
     rows = evaluate(ctx, scene.with_lights(lights), METHODS)
-    return {i: [r for r in rows if r["light"].startswith(f"s{i}") and r["light"][len(f"s{i}"):] in ("a", "b")]
+    return {i: [r for r in rows if r["light"] in (f"s{i}a", f"s{i}b")]
             for i in range(len(levels))}
 
 
@@ -133,7 +133,7 @@ def body_context(name: str, ctx: Context, predictor, opts: StressOptions, folder
         write_body_sequence(seq_dir, *BODIES[name], frames=opts.n_frames, cameras=len(ctx.scene.hull_cameras),
                             image_size=base.image_size, seed=opts.seed)
     scene = build_scene(SceneRequest(seq_dir=seq_dir))
-    return make_context(scene, predictor, replace(opts, frames=opts.n_frames))
+    return make_context(scene, predictor, opts)
 
 
 def summarise(rows: list[dict], methods) -> dict:
@@ -222,7 +222,6 @@ def run_stress(opts: StressOptions) -> dict:
         doc = {"sequence": str(opts.seq_dir), "reference": reference_of(scene), "quick": opts.quick,
                "frames": ctx.scene.frames, "camera": scene.mono, "hull_cameras": scene.hull_cameras,
                "grid": opts.grid, "checkpoint": str(predictor.path), "seed": opts.seed, "sweeps": results}
-        doc["seconds"] = round(time.perf_counter() - t0, 1)
         write_outputs(doc, out, t0)
         write_json_atomic(out / "stress.json", doc, force=True)
     info(f"stress: done in {doc['seconds']:.0f} s; report in {folder.out / 'report.html'}")
