@@ -1,7 +1,8 @@
 """Canonicalisation from one camera (docs/design.md, "The canonical planes are virtual cameras").
 
 - :func:`estimate_subject`: a mask and its camera -> floor contact point g and height h
-  (feet ray with the floor; head ray with the vertical through g).
+  (feet ray with the floor; head ray with the vertical through g). The learned correction of g
+  is :mod:`studio.canonical.root_net`'s.
 - :func:`canonical_mask`: the mask resampled on the canonical segmentation plane
   (through the camera, distortion included).
 - :func:`mask_from_canonical`: the inverse warp, canonical texture -> camera image.
@@ -32,12 +33,15 @@ class SubjectEstimate:
         h: height in metres.
         feet_px: (K, 2) float, pixels of the feet band.
         head_px: (2,) float, pixel of the top of the head.
+        root: how g was found: "estimated" (this module), or "learned" (:mod:`studio.canonical.root_net`)
+            and why not where it was not applied.
     """
 
     g: np.ndarray
     h: float
     feet_px: np.ndarray
     head_px: np.ndarray
+    root: str = "estimated"
 
     def frame(self, n: int = 128, pad: float = DEFAULT_PAD, up=(0.0, 0.0, 1.0)) -> CanonicalFrame:
         return CanonicalFrame(self.g, self.h, n=n, pad=pad, up=np.asarray(up, float))
@@ -94,6 +98,12 @@ def estimate_subject(mask, camera: Camera, floor: Plane | None = None, up=None,
         raise InputError(f"{source}: could not find the head above the floor in camera {camera.name!r}")
     k = int(np.nanargmax(heights))
     return SubjectEstimate(g=g, h=float(heights[k]), feet_px=feet, head_px=head[k])
+
+
+def height_on_vertical(camera: Camera, pixel, g, up) -> float:
+    """The height above ``g`` (3,) world at which the ray through ``pixel`` (2,) passes closest to the
+    vertical line ``g + t up`` (NaN if the ray is parallel to it)."""
+    return float(_heights_on_vertical(camera, np.asarray(pixel, float).reshape(1, 2), g, np.asarray(up, float))[0])
 
 
 def _heights_on_vertical(camera: Camera, pixels, g, up) -> np.ndarray:

@@ -15,10 +15,11 @@ from calib.errors import InputError
 from calib.plane import Plane
 from calib.virtual import DEFAULT_PAD, CanonicalFrame
 from studio.canonical.baseline_inflate import inflated_shadow
-from studio.canonical.canonicalize import canonical_mask, estimate_subject
+from studio.canonical.canonicalize import canonical_mask
 from studio.canonical.checkpoint import load_model
 from studio.canonical.illumination import light_geometry, n_channels
 from studio.canonical.inputs import forward, live_inputs
+from studio.canonical.root_net import ROOTS, subject_from_mask
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "shadow_cnn_128.pt"
@@ -41,6 +42,23 @@ class CanonicalPrediction:
     shadows: np.ndarray
     lights: np.ndarray
     theta: np.ndarray
+
+
+def stored_root(blob: dict, path: Path) -> str:
+    """How the checkpoint's training frames found g and h (``meta["root"]``: "estimated", "learned" or
+    "true"; older checkpoints were trained on "estimated"); InputError for anything else."""
+    meta = blob.get("meta", {})
+    root = meta.get("root", "estimated") if isinstance(meta, dict) else None
+    if root not in ROOTS:
+        raise InputError(f"{path}: the checkpoint's meta root must be one of {', '.join(ROOTS)}, got {str(root)[:40]!r}")
+    return root
+
+
+def runtime_root(blob: dict, path: Path) -> str:
+    """The root definition to canonicalise one mask on for this checkpoint: the one it was trained
+    with, except that a model trained on true-root frames runs on the best one mask gives, the learned one."""
+    root = stored_root(blob, path)
+    return "learned" if root == "true" else root
 
 
 def stored_pad(blob: dict, path: Path, default: float) -> float:
@@ -66,6 +84,7 @@ class ShadowPredictor:
                 "" if checkpoint else " (the shipped model is missing; pass --checkpoint)"))
         self.model, self.cfg, blob = load_model(path, device=device)
         self.device, self.pad, self.path, self.flip = device, stored_pad(blob, path, pad), path, flip
+        self.root = runtime_root(blob, path)
         wanted = 1 + n_channels(self.cfg.illumination) + self.cfg.prior
         if self.cfg.in_channels != wanted:
             raise InputError(f"{path}: the model reads {self.cfg.in_channels} input channels, but its "
@@ -79,12 +98,13 @@ class ShadowPredictor:
                 source: str = "mask", frame: CanonicalFrame | None = None) -> CanonicalPrediction:
         """(H, W) mask of ``camera`` and ``lights`` (K, 3) world -> canonical shadows.
 
-        The canonical frame comes from the mask's own g and h (``estimate_subject``), or is
+        The canonical frame comes from the mask's own g and h, by the root definition the model was
+        trained with (``self.root``, :func:`studio.canonical.root_net.subject_from_mask`), or is
         ``frame`` when given (e.g. a smoothed root track); its N and pad must be the model's.
         """
         floor = floor or Plane.floor()
         if frame is None:
-            est = estimate_subject(mask, camera, floor, up, source=source)
+            est = subject_from_mask(mask, camera, floor, up, source=source, root=self.root)
             frame = CanonicalFrame(est.g, est.h, n=self.n, pad=self.pad, up=floor.normal if up is None else up)
         elif (frame.n, frame.pad) != (self.n, self.pad):
             raise InputError(f"{source}: canonical frame has N {frame.n}, pad {frame.pad}; the model needs "

@@ -233,7 +233,7 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
     info(f"training on {len(tr_idx)} entries, validating on {len(va_idx)} "
          f"({sum(p.numel() for p in model.parameters()):,} parameters, device {s.device})")
     data = str(data_roots[0]) if len(data_roots) == 1 else [str(r) for r in data_roots]
-    meta = {"data": data, "settings": asdict(s), "pad": dcfg[0]["pad"],
+    meta = {"data": data, "settings": asdict(s), "pad": dcfg[0]["pad"], "root": dcfg[0].get("root", "estimated"),
             "dataset": dcfg[0] if len(dcfg) == 1 else dcfg}
     if init is not None and not state.history:  # where the fine-tune starts, on the same validation entries
         l1, v_iou = evaluate(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device, cfg.prior)
@@ -268,12 +268,15 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
 
 
 def _common_config(data_roots) -> list[dict]:
-    """The datasets' configs; one-line error unless they share the canonical frame (N, pad)."""
+    """The datasets' configs; one-line error unless they share the canonical frame (N, pad, root)."""
     cfgs = [dataset_config(r) for r in data_roots]
     for r, c in zip(data_roots[1:], cfgs[1:]):
         if (c["n"], c["pad"]) != (cfgs[0]["n"], cfgs[0]["pad"]):
             raise InputError(f"{r}: N = {c['n']}, pad {c['pad']} differ from {data_roots[0]}'s "
                              f"N = {cfgs[0]['n']}, pad {cfgs[0]['pad']}; they cannot train one model")
+        if c.get("root", "estimated") != cfgs[0].get("root", "estimated"):
+            raise InputError(f"{r}: made with the {c.get('root', 'estimated')} root, {data_roots[0]} with the "
+                             f"{cfgs[0].get('root', 'estimated')} one; they cannot train one model")
     return cfgs
 
 

@@ -25,9 +25,10 @@ class EvalConfig:
     batch_size: int = arg("inference batch size", default=16)
     device: str = arg("torch device", default="cpu")
     threads: int = arg("CPU threads for torch", default=2)
-    root: Literal["estimated", "true"] | None = arg(
-        "dataset split: the protocol, g and h estimated from the mask or the subject's true ones "
-        "(the paper's); the dataset must have been made so (studio synth dataset --root)", default=None)
+    root: Literal["estimated", "learned", "true"] | None = arg(
+        "dataset split: the protocol, g and h from the mask (estimated, or learned: corrected by the root net) "
+        "or the subject's true ones (the paper's); the dataset must have been made so (studio synth dataset --root)",
+        default=None)
     flip_average: bool = arg("dataset split: horizontal-flip test-time averaging for the CNN (twice the cost)",
                              default=False)
     force: bool = arg("overwrite existing outputs", default=False)

@@ -26,8 +26,9 @@ class SynthDatasetConfig:
                                   default_factory=lambda: ["cmu_16_27_fastwalk_turn", "cmu_35_01_walk"])
     reshape_fraction: float = arg("fraction of characters given random part proportions (big heads, long "
                                   "arms, thick limbs) beyond MakeHuman's human range", default=0.0)
-    root: Literal["estimated", "true"] = arg("the canonical frame's g and h: estimated from the mask, as at run "
-                                             "time, or the subject's true ones (the paper's protocol)",
+    root: Literal["estimated", "learned", "true"] = arg(
+        "the canonical frame's g and h: from the mask's lowest pixels (estimated), that estimate corrected by "
+        "the root net (learned), or the subject's true ones (the paper's protocol)",
                                              default="estimated")
     workers: int = arg("parallel worker processes", default=1)
     force: bool = arg("regenerate shards that already exist", default=False)

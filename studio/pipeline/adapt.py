@@ -79,11 +79,13 @@ def view_entries(scene: Scene, hf: HullFrame, names: list[str], n_lights: int, c
 
 
 def write_take(root: Path, scene: Scene, hulls: dict[int, HullFrame], names: list[str], n_lights: int,
-               n: int, pad: float, seed: int) -> int:
-    """The take's entries as a dataset in ``root`` (one train shard per frame); returns the entry count."""
+               n: int, pad: float, seed: int, subject_root: str = "estimated") -> int:
+    """The take's entries as a dataset in ``root`` (one train shard per frame), canonicalised by the
+    root definition ``subject_root`` ("estimated" or "learned": the base model's); returns the entry count."""
     from studio.synth.dataset import DatasetConfig
 
-    cfg = DatasetConfig(n=n, pad=pad, image_size=tuple(scene.seq.rig[names[0]].image_size), seed=seed)
+    cfg = DatasetConfig(n=n, pad=pad, image_size=tuple(scene.seq.rig[names[0]].image_size), seed=seed,
+                        root=subject_root)
     total = 0
     for i, (f, hf) in enumerate(progress(sorted(hulls.items()), total=len(hulls), description="hull shadows per view")):
         entries = view_entries(scene, hf, names, n_lights, cfg, np.random.default_rng([seed, f]))
@@ -105,7 +107,7 @@ def write_take(root: Path, scene: Scene, hulls: dict[int, HullFrame], names: lis
 def run_adapt(opts: AdaptOptions):
     """Build the take's entries and fine-tune (module docstring); returns the training state."""
     from studio.canonical.checkpoint import read_checkpoint
-    from studio.canonical.predict import DEFAULT_WEIGHTS, stored_pad
+    from studio.canonical.predict import DEFAULT_WEIGHTS, runtime_root, stored_pad
     from studio.canonical.train import TrainSettings, train
 
     t0 = time.perf_counter()
@@ -113,6 +115,7 @@ def run_adapt(opts: AdaptOptions):
     base = Path(opts.checkpoint or DEFAULT_WEIGHTS)
     blob = read_checkpoint(base)
     cfg, pad = blob["config"], stored_pad(blob, base, DEFAULT_PAD)
+    subject_root = runtime_root(blob, base)
     scene = build_scene(SceneRequest(seq_dir=opts.seq_dir, cameras=opts.cameras, frames=opts.frames))
     names = list(opts.inputs or scene.seq.names)
     for name in names:
@@ -123,7 +126,7 @@ def run_adapt(opts: AdaptOptions):
     hulls = run_hull_stage(scene, HullConfig(resolution=opts.resolution, texture_size=cfg.n), None,
                            FramePool(opts.workers)).frames
     data = out.with_name(out.stem + ".data")
-    n = write_take(data, scene, hulls, names, opts.lights, cfg.n, pad, opts.seed)
+    n = write_take(data, scene, hulls, names, opts.lights, cfg.n, pad, opts.seed, subject_root)
     info(f"adapt: {n} entries from {len(hulls)} frames x {len(names)} cameras x {opts.lights} lights "
          f"({time.perf_counter() - t0:.0f} s); fine-tuning {base.name} for at most {opts.minutes:g} min")
     left = round(max(0.5, opts.minutes - (time.perf_counter() - t0) / 60), 1)

@@ -32,7 +32,8 @@ from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from recon.diagnose import touches_border
 from recon.raster import rasterize_silhouette
-from studio.canonical.canonicalize import canonical_mask, estimate_subject
+from studio.canonical.canonicalize import canonical_mask
+from studio.canonical.root_net import subject_from_mask
 from studio.canonical.data import DATASET_VERSION, SPLIT_CODES, pack_entries, shard_path
 from studio.canonical.illumination import illumination_channels, light_geometry
 from studio.canonical.light_sampling import appc_lights
@@ -116,7 +117,7 @@ class DatasetConfig:
     reshape_fraction: float = 0.0  # of characters with random part proportions (makehuman/proportions.py)
     test_bodies: tuple[str, ...] = ()
     test_motions: tuple[str, ...] = ("cmu_16_27_fastwalk_turn", "cmu_35_01_walk")
-    root: str = "estimated"  # the canonical frame's g and h: "estimated" from the mask, or "true"
+    root: str = "estimated"  # the canonical frame's g and h: "estimated" or "learned" from the mask, or "true"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -166,7 +167,7 @@ def mask_entry(image, camera: Camera, verts, faces, light, cfg: DatasetConfig, t
         g, h = np.asarray(g_true, float), float(h_true)
     else:
         try:
-            est = estimate_subject(image, camera, floor)
+            est = subject_from_mask(image, camera, floor, root=cfg.root)
         except InputError:
             return None
         g, h = est.g, est.h
