@@ -1,10 +1,10 @@
-"""``studio eval``: the Table 3 analog and the Fig. 6 theta chart on a dataset split.
+"""``studio eval``: the Table 3 analog and the Fig. 6 theta chart on a dataset split (and the limb score's).
 
 For every entry: the CNN's canonical shadow, baseline (a)'s (planar homography) and
 baseline (b)'s (inflated silhouette), all scored against the true mesh's canonical shadow
 on the same canonical frame (RMSE, IoU and Dice at 0.5 / 0.95 / 0.99, and the IoU on the truth's
-thin parts, ``iou_thin@0.5``: :func:`reports.metrics.thin_iou`), and Dice in 18 theta bins of 10
-degrees.
+thin parts, ``iou_thin@0.5``: :func:`reports.metrics.thin_iou`), and Dice and the thin-part IoU in 18
+theta bins of 10 degrees.
 """
 
 from __future__ import annotations
@@ -61,10 +61,12 @@ def score(preds: dict[str, np.ndarray], ref, theta) -> dict:
     for name, p in preds.items():
         s = mask_scores(p, ref)
         bins = binned_mean(s["dice@0.5"], theta, THETA_EDGES)
+        thin = binned_mean(s["iou_thin@0.5"], theta, THETA_EDGES)
         result["methods"][name] = {
             "summary": {k: summarize(v) for k, v in s.items()},
             "theta_bins": {"edges": THETA_EDGES.tolist(), "dice_mean": bins["mean"].tolist(),
-                           "dice_std": bins["std"].tolist(), "count": bins["count"].tolist()},
+                           "dice_std": bins["std"].tolist(), "count": bins["count"].tolist(),
+                           "thin_iou_mean": thin["mean"].tolist(), "thin_iou_std": thin["std"].tolist()},
             "per_entry": {k: np.round(np.asarray(v, float), 4).tolist() for k, v in s.items()},
         }
     return result
@@ -81,11 +83,12 @@ def markdown_table(result: dict) -> str:
     return "\n".join(lines) + f"\n\n{result['n']} entries.\n"
 
 
-def theta_chart(result: dict, path) -> Path:
-    """Dice@0.5 per 10-degree theta bin, one line per method (the paper's Fig. 6)."""
-    series = {name: (r["theta_bins"]["dice_mean"], r["theta_bins"]["dice_std"])
+def theta_chart(result: dict, path, score: str = "dice") -> Path:
+    """Dice@0.5 (the paper's Fig. 6) or, with ``score="thin_iou"``, the IoU on the truth's thin parts, per
+    10-degree theta bin, one line per method."""
+    series = {name: (r["theta_bins"][f"{score}_mean"], r["theta_bins"][f"{score}_std"])
               for name, r in result["methods"].items()}
-    return chart(THETA_EDGES[:-1] + 5, series, path, "Dice @ 0.5")
+    return chart(THETA_EDGES[:-1] + 5, series, path, {"dice": "Dice @ 0.5", "thin_iou": "IoU on thin parts @ 0.5"}[score])
 
 
 def example_grid(split, idx, preds: dict[str, np.ndarray], path, count: int = 8) -> Path:
@@ -151,8 +154,8 @@ def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, b
     root = dataset_root(data, root)
     set_torch_threads(threads)
     out = Path(out)
-    paths = {k: out / f for k, f in [("json", "eval.json"), ("md", "eval.md"),
-                                      ("chart", "theta_dice.png"), ("grid", "examples.png")]}
+    paths = {k: out / f for k, f in [("json", "eval.json"), ("md", "eval.md"), ("chart", "theta_dice.png"),
+                                      ("thin_chart", "theta_thin.png"), ("grid", "examples.png")]}
     for p in paths.values():
         check_writable(p, force)
     result, preds, idx, split_data = evaluate(checkpoint, data, split, limit, batch_size, device, flip)
@@ -165,6 +168,7 @@ def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, b
     write_json_atomic(paths["json"], result)
     write_text_atomic(paths["md"], f"# Canonical shadows, split {split!r} of {data} ({root} root)\n\n{table}")
     theta_chart(result, paths["chart"])
+    theta_chart(result, paths["thin_chart"], "thin_iou")
     example_grid(split_data, idx, preds, paths["grid"])
     info(table)
     info(f"wrote {', '.join(str(p) for p in paths.values())}")

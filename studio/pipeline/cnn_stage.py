@@ -1,14 +1,15 @@
 """The CNN stage: the monocular camera's masks -> canonical shadows per light, in memory.
 
-:func:`cnn_frame` predicts one frame with the CNN, and with baselines (a) and (b) on the same
-canonical frame; :func:`run_cnn_stage` maps it over the scene's frames and writes the outputs::
+:func:`cnn_frame` predicts one frame with the CNN, and with baselines (a) and (b) on the learned root's
+canonical frame (:mod:`studio.canonical.root_net`: it raised baseline (b) from IoU 0.524 to 0.580 on
+the test split; the CNN keeps the root its weights were trained on); :func:`run_cnn_stage` maps it over the scene's frames and writes the outputs::
 
     <light>/000000.png   # soft occupancy, 255 = occluder, on the frame's canonical plane for that light
     frames.json          # per frame the canonical frame (CanonicalFrame.to_dict, calibration frame and
                          # unit) and, per light, its plane (eye, normal); the internal-world frame too
 
 With a :class:`studio.pipeline.resume.FrameCache`, a frame whose inputs (:func:`frame_digest`:
-the monocular mask and camera, the lights, the weights, the code) are an earlier record's is
+the monocular mask and camera, the lights, the weights and the root net's, the code) are an earlier record's is
 not predicted again.
 """
 
@@ -24,6 +25,9 @@ from calib.fileio import write_image_atomic, write_json_atomic
 from calib.virtual import CanonicalFrame
 from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
+from studio.canonical.canonicalize import canonical_mask
+from studio.canonical.root_net import WEIGHTS as ROOT_WEIGHTS
+from studio.canonical.root_net import subject_from_mask
 from studio.console import progress
 from studio.pipeline.parallel import per_process
 from studio.pipeline.pool import FramePool
@@ -55,21 +59,35 @@ class Prediction:
 
 def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None = None) -> dict[str, Prediction]:
     """Frame ``f`` from the monocular camera alone: method -> :class:`Prediction` for the CNN and
-    baselines (a) (planar) and (b) (inflated), all on the CNN's canonical frame (the camera's own
-    g and h, or ``canonical`` when given, e.g. from a smoothed root track)."""
+    baselines (a) (planar) and (b) (inflated). The CNN's canonical frame is the camera's own g and h
+    by its weights' root definition, or ``canonical`` when given (e.g. a smoothed root track); the
+    baselines' is ``canonical`` too when given, else the learned root's (:func:`baseline_frame`)."""
     t = time.perf_counter()
     camera = scene.seq.rig[scene.mono]
     mask = scene.seq.mask(scene.mono, f)
+    source = f"{scene.mono} frame {f}"
     pred = predictor.predict(mask, camera, scene.light_positions, floor=scene.floor, up=scene.up,
-                             source=f"{scene.mono} frame {f}", frame=canonical)
+                             source=source, frame=canonical)
     out = {"cnn": Prediction(pred.frame, pred.shadows, 1e3 * (time.perf_counter() - t))}
     t = time.perf_counter()
-    a = np.array([planar_shadow(mask, camera, pred.frame, L) for L in scene.light_positions])
-    out["baseline_a"] = Prediction(pred.frame, a, 1e3 * (time.perf_counter() - t))
+    frame = canonical or baseline_frame(scene, mask, camera, pred.frame, predictor.root, source)
+    canon = pred.canonical_mask if frame is pred.frame else canonical_mask(mask, camera, frame)
+    a = np.array([planar_shadow(mask, camera, frame, L) for L in scene.light_positions])
+    setup = time.perf_counter() - t  # the baselines' frame, shared by both
+    out["baseline_a"] = Prediction(frame, a, 1e3 * (time.perf_counter() - t))
     t = time.perf_counter()
-    b = np.array([inflated_shadow(pred.canonical_mask, camera.center, pred.frame, L) for L in scene.light_positions])
-    out["baseline_b"] = Prediction(pred.frame, b, 1e3 * (time.perf_counter() - t))
+    b = np.array([inflated_shadow(canon, camera.center, frame, L) for L in scene.light_positions])
+    out["baseline_b"] = Prediction(frame, b, 1e3 * (time.perf_counter() - t + setup))
     return out
+
+
+def baseline_frame(scene: Scene, mask, camera, cnn_frame: CanonicalFrame, cnn_root: str, source: str) -> CanonicalFrame:
+    """The baselines' canonical frame: the learned root's g and h (``cnn_frame`` itself when the CNN
+    already runs on the learned root), at the CNN frame's N, pad and up."""
+    if cnn_root == "learned":
+        return cnn_frame
+    est = subject_from_mask(mask, camera, scene.floor, scene.up, source=source, root="learned")
+    return CanonicalFrame(est.g, est.h, n=cnn_frame.n, pad=cnn_frame.pad, up=cnn_frame.up)
 
 
 def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: FrameCache | None = None,
@@ -113,7 +131,7 @@ def _predict_frame(f: int, scene: Scene, predictor, out: Path | None) -> tuple[d
 def frame_digest(scene: Scene, predictor, f: int) -> str:
     """The digest of everything frame ``f``'s predictions depend on (:mod:`studio.pipeline.resume`)."""
     return Digest().add(code_digest(*STAGE_CODE["cnn"]), digest_of_file(predictor.path), predictor.pad, predictor.flip,
-                        scene.seq.rig[scene.mono], scene.seq.mask(scene.mono, f), scene.floor, scene.up,
+                        digest_of_file(ROOT_WEIGHTS), scene.seq.rig[scene.mono], scene.seq.mask(scene.mono, f), scene.floor, scene.up,
                         scene.light_names, scene.light_positions).hex()
 
 

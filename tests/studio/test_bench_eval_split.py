@@ -37,6 +37,8 @@ def test_eval_command_writes_json_table_and_charts(tmp_path):
     assert result["n"] == 8 and set(result["methods"]) == {"cnn", "baseline_a", "baseline_b"}
     for base in ("baseline_a", "baseline_b"):  # real, if poor, baselines
         assert result["methods"][base]["summary"]["iou@0.5"]["mean"] > 0.05
-    for name in ("eval.md", "theta_dice.png", "examples.png"):
+    for name in ("eval.md", "theta_dice.png", "theta_thin.png", "examples.png"):
         assert (out / name).stat().st_size > 100
+    bins = result["methods"]["baseline_b"]["theta_bins"]
+    assert len(bins["thin_iou_mean"]) == len(bins["dice_mean"]) == 18
     assert main(["eval", str(tmp_path / "m.pt"), str(tmp_path / "ds"), "--out", str(out)]) == 1  # no --force

@@ -60,3 +60,22 @@ def test_flip_averaging_makes_the_cnn_mirror_equivariant():
     np.testing.assert_allclose(forward(model, x, flip=True), forward(model, x[..., ::-1].copy(), flip=True)[..., ::-1],
                                atol=1e-6)
     assert forward(model, x, flip=True).shape == (2, 32, 32)
+
+
+def test_the_checkpoint_says_which_root_to_canonicalise_on(tmp_path):
+    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
+    model = build_model(cfg)
+    roots = {}
+    for stored in (None, "estimated", "learned", "true"):
+        meta = {"pad": 1.3} if stored is None else {"pad": 1.3, "root": stored}
+        roots[stored] = ShadowPredictor(save_checkpoint(tmp_path / f"{stored}.pt", model, cfg, meta=meta)).root
+    assert roots == {None: "estimated", "estimated": "estimated", "learned": "learned", "true": "learned"}
+    bad = save_checkpoint(tmp_path / "bad.pt", model, cfg, meta={"pad": 1.3, "root": "guessed"})
+    with pytest.raises(InputError, match="meta root must be one of"):
+        ShadowPredictor(bad)
+    person = StandInPerson()
+    cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
+    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    a = ShadowPredictor(tmp_path / "None.pt").predict(mask, cam, [[3.0, 0.5, 2.5]])
+    b = ShadowPredictor(tmp_path / "learned.pt").predict(mask, cam, [[3.0, 0.5, 2.5]])
+    assert not np.allclose(a.frame.g, b.frame.g)  # the root net moved g
