@@ -4,7 +4,8 @@ For every frame and every chosen camera, lights are placed as in training (App. 
 2-5 m from the subject, 1.75-3.5 m high) at camera-light angles spread over 0-180
 degrees. The CNN predicts from that one camera's mask; the reference is the true mesh
 (``truth/meshes``) rasterised on the prediction's own canonical frame (docs/design.md,
-"Compare in one frame"). Baselines (a) and (b) are scored the same way.
+"Compare in one frame"). Baselines (a) and (b) are scored the same way on their own frame, the learned
+root's, as in ``studio process`` (:func:`studio.canonical.root_net.learned_frame`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from studio.canonical.baseline_planar import planar_shadow
 from studio.canonical.canonicalize import canonical_mask
 from studio.canonical.light_sampling import appc_lights, floor_azimuth_axes
 from studio.canonical.predict import ShadowPredictor
+from studio.canonical.root_net import learned_frame
 from studio.console import info, progress
 from studio.sequence import open_sequence
 
@@ -48,7 +50,8 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
     """Per-frame canonical IoU / Dice of the CNN and baselines (a) and (b) against the true mesh.
 
     Returns (result, examples): ``examples`` holds the middle frame's textures, one dict per
-    camera and light with ``canon``, ``truth`` and every method's (N, N) shadow.
+    camera and light with ``canon``, ``truth`` (both on the CNN's frame), every method's (N, N) shadow,
+    and ``truth_baseline_a`` / ``truth_baseline_b`` on the baselines' frame.
     """
     seq = open_sequence(seq_dir)
     if seq.truth is None:
@@ -68,19 +71,24 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
             if not mask.any():
                 continue
             lights = sequence_lights(rng, seq.truth.g(f), cam.center, thetas, floor)
-            pred = predictor.predict(mask, cam, lights, floor=seq.rig.floor, source=f"{name} frame {f}")
-            canon = canonical_mask(mask, cam, pred.frame)
+            source = f"{name} frame {f}"
+            pred = predictor.predict(mask, cam, lights, floor=seq.rig.floor, source=source)
+            base = learned_frame(mask, cam, pred.frame, predictor.root, seq.rig.floor, source)  # as studio process
+            canon = canonical_mask(mask, cam, base)
             subject = root_errors(pred.frame.g, pred.frame.h, seq.truth.g(f), seq.truth.h(f), floor.normal)
             for k, L in enumerate(lights):
                 ref = rasterize_silhouette(verts, faces, pred.frame.camera(L))
-                shadows = {"cnn": pred.shadows[k], "baseline_a": planar_shadow(mask, cam, pred.frame, L),
-                           "baseline_b": inflated_shadow(canon, cam.center, pred.frame, L)}
+                ref_b = ref if base is pred.frame else rasterize_silhouette(verts, faces, base.camera(L))
+                shadows = {"cnn": pred.shadows[k], "baseline_a": planar_shadow(mask, cam, base, L),
+                           "baseline_b": inflated_shadow(canon, cam.center, base, L)}
+                refs = {"cnn": ref, "baseline_a": ref_b, "baseline_b": ref_b}
                 row = {"frame": f, "camera": name, "theta": float(pred.theta[k]), **subject}
                 for method, shadow in shadows.items():
-                    row.update({f"{method}_iou": iou(shadow, ref), f"{method}_dice": dice(shadow, ref)})
+                    row.update({f"{method}_iou": iou(shadow, refs[method]), f"{method}_dice": dice(shadow, refs[method])})
                 rows.append(row)
                 if f == frames[len(frames) // 2]:
-                    examples.append({**row, "canon": canon, "truth": ref, **shadows})
+                    examples.append({**row, "canon": canonical_mask(mask, cam, pred.frame), "truth": ref, **shadows,
+                                     **{f"truth_{m}": refs[m] for m in ("baseline_a", "baseline_b")}})
     if not rows:
         raise InputError(f"{seq_dir}: no frame with both a mask and a true mesh to score")
     keys = tuple(k for k in rows[0] if k.endswith(("_iou", "_dice")))
@@ -102,7 +110,7 @@ def example_grid(examples: list[dict], path, methods=METHODS):
     rows = []
     for e in examples:
         tiles = [np.repeat((np.asarray(e["canon"]) >= 0.5).astype(np.uint8)[..., None] * 255, 3, -1)]
-        tiles += [error_overlay(e[m], e["truth"]) for m in methods]
+        tiles += [error_overlay(e[m], e.get(f"truth_{m}", e["truth"])) for m in methods]
         rows.append(np.concatenate([np.pad(t, ((1, 1), (1, 1), (0, 0)), constant_values=128) for t in tiles], 1))
     return write_image_atomic(path, np.concatenate(rows, 0))
 

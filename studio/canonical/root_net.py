@@ -199,6 +199,17 @@ def refiner(path=None) -> RootRefiner:
     return _REFINERS[key]
 
 
+def learned_frame(mask, camera: Camera, like: CanonicalFrame, like_root: str, floor: Plane | None = None,
+                  source: str = "mask") -> CanonicalFrame:
+    """The learned root's canonical frame for one view, at ``like``'s N, pad and up; ``like`` itself when
+    its root (``like_root``) is already the learned one. The baselines run on it: it raised baseline (b)
+    from IoU 0.524 to 0.580 on the test split (docs/cnn/README.md)."""
+    if like_root == "learned":
+        return like
+    est = subject_from_mask(mask, camera, floor, like.up, source=source, root="learned")
+    return CanonicalFrame(est.g, est.h, n=like.n, pad=like.pad, up=like.up)
+
+
 def subject_from_mask(mask, camera: Camera, floor: Plane | None = None, up=None, source: str = "mask",
                       root: str = "estimated", weights=None) -> SubjectEstimate:
     """g and h of one view by the definition ``root``: "estimated" (the lowest mask pixels,

@@ -27,7 +27,7 @@ from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
 from studio.canonical.canonicalize import canonical_mask
 from studio.canonical.root_net import WEIGHTS as ROOT_WEIGHTS
-from studio.canonical.root_net import subject_from_mask
+from studio.canonical.root_net import learned_frame
 from studio.console import progress
 from studio.pipeline.parallel import per_process
 from studio.pipeline.pool import FramePool
@@ -61,7 +61,7 @@ def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None 
     """Frame ``f`` from the monocular camera alone: method -> :class:`Prediction` for the CNN and
     baselines (a) (planar) and (b) (inflated). The CNN's canonical frame is the camera's own g and h
     by its weights' root definition, or ``canonical`` when given (e.g. a smoothed root track); the
-    baselines' is ``canonical`` too when given, else the learned root's (:func:`baseline_frame`)."""
+    baselines' is ``canonical`` too when given, else the learned root's (:func:`studio.canonical.root_net.learned_frame`)."""
     t = time.perf_counter()
     camera = scene.seq.rig[scene.mono]
     mask = scene.seq.mask(scene.mono, f)
@@ -70,7 +70,7 @@ def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None 
                              source=source, frame=canonical)
     out = {"cnn": Prediction(pred.frame, pred.shadows, 1e3 * (time.perf_counter() - t))}
     t = time.perf_counter()
-    frame = canonical or baseline_frame(scene, mask, camera, pred.frame, predictor.root, source)
+    frame = canonical or learned_frame(mask, camera, pred.frame, predictor.root, scene.floor, source)
     canon = pred.canonical_mask if frame is pred.frame else canonical_mask(mask, camera, frame)
     a = np.array([planar_shadow(mask, camera, frame, L) for L in scene.light_positions])
     setup = time.perf_counter() - t  # the baselines' frame, shared by both
@@ -80,14 +80,6 @@ def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None 
     out["baseline_b"] = Prediction(frame, b, 1e3 * (time.perf_counter() - t + setup))
     return out
 
-
-def baseline_frame(scene: Scene, mask, camera, cnn_frame: CanonicalFrame, cnn_root: str, source: str) -> CanonicalFrame:
-    """The baselines' canonical frame: the learned root's g and h (``cnn_frame`` itself when the CNN
-    already runs on the learned root), at the CNN frame's N, pad and up."""
-    if cnn_root == "learned":
-        return cnn_frame
-    est = subject_from_mask(mask, camera, scene.floor, scene.up, source=source, root="learned")
-    return CanonicalFrame(est.g, est.h, n=cnn_frame.n, pad=cnn_frame.pad, up=cnn_frame.up)
 
 
 def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: FrameCache | None = None,
