@@ -46,18 +46,23 @@ def sequence_lights(rng, g, camera_center, thetas, floor: Plane = Plane.floor())
 
 
 def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limit: int = 0, seed: int = 0,
-                      device: str = "cpu") -> tuple[dict, list[dict]]:
+                      device: str = "cpu", root: str | None = None) -> tuple[dict, list[dict]]:
     """Per-frame canonical IoU / Dice of the CNN and baselines (a) and (b) against the true mesh.
 
     Returns (result, examples): ``examples`` holds the middle frame's textures, one dict per
     camera and light with ``canon``, ``truth`` (both on the CNN's frame), every method's (N, N) shadow,
-    and ``truth_baseline_a`` / ``truth_baseline_b`` on the baselines' frame.
+    and ``truth_baseline_a`` / ``truth_baseline_b`` on the baselines' frame. ``root``: "estimated" or
+    "learned" to canonicalise the CNN's input by instead of the checkpoint's own root definition.
     """
     seq = open_sequence(seq_dir)
     if seq.truth is None:
         raise InputError(f"{seq_dir}: no truth/ folder, so there is no true mesh to score against")
     floor = seq.rig.floor_or_default()
     predictor = ShadowPredictor(checkpoint, device=device)
+    if root is not None:
+        if root not in ("estimated", "learned"):
+            raise InputError(f"{seq_dir}: a sequence is scored on the estimated or the learned root, not the {root} one")
+        predictor.root = root
     names = list(cameras) if cameras else seq.names
     frames = [f for f in seq.frames if seq.truth.has_mesh(f)][: limit or None]
     rng = np.random.default_rng(seed)
@@ -99,7 +104,7 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
                "g_err_cm_by_camera": {c: summarize([r["g_err_cm"] for r in views if r["camera"] == c])
                                       for c in names}}
     return {"sequence": str(seq_dir), "character": seq.truth.character, "motion": seq.truth.motion,
-            "checkpoint": str(predictor.path), "cameras": names, "n_frames": len(frames),
+            "checkpoint": str(predictor.path), "root": predictor.root, "cameras": names, "n_frames": len(frames),
             "summary_over_frames": {k: summarize(v) for k, v in per_frame.items()}, "subject": subject,
             "rows": rows}, examples
 
@@ -139,7 +144,7 @@ def markdown_report(r: dict, n_lights: int) -> str:
                      f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
     g, h = r["subject"]["g_err_cm"], r["subject"]["h_err_pct"]
     by_cam = ", ".join(f"{c} {v['mean']:.1f}" for c, v in r["subject"]["g_err_cm_by_camera"].items())
-    lines += ["", f"Subject from one camera: g error {g['mean']:.1f} ± {g['std']:.1f} cm (by camera: {by_cam}), "
+    lines += ["", f"Subject from one camera ({r.get('root', 'estimated')} root): g error {g['mean']:.1f} ± {g['std']:.1f} cm (by camera: {by_cam}), "
               f"|h error| {h['mean']:.1f} ± {h['std']:.1f} %."]
     lines += ["", "`theta_iou.png`: IoU against the camera-light angle. `examples.png`: the middle frame, one row "
               "per camera and light: the canonical mask, then cnn, baseline_a and baseline_b over the truth "
@@ -148,7 +153,7 @@ def markdown_report(r: dict, n_lights: int) -> str:
 
 
 def run_eval_sequence(checkpoint, seq_dir, out, cameras=None, n_lights: int = 6, limit: int = 0,
-                      device: str = "cpu", threads: int = 2, force: bool = False) -> dict:
+                      device: str = "cpu", threads: int = 2, force: bool = False, root: str | None = None) -> dict:
     """``studio eval`` on a synthetic sequence: eval_sequence.json, eval_sequence.md, theta_iou.png and
     examples.png in ``out``."""
     set_torch_threads(threads)
@@ -157,7 +162,8 @@ def run_eval_sequence(checkpoint, seq_dir, out, cameras=None, n_lights: int = 6,
     chart_path, grid = out / "theta_iou.png", out / "examples.png"
     for p in (js, md, chart_path, grid):
         check_writable(p, force)
-    r, examples = evaluate_sequence(checkpoint, seq_dir, cameras or None, n_lights, limit=limit, device=device)
+    r, examples = evaluate_sequence(checkpoint, seq_dir, cameras or None, n_lights, limit=limit, device=device,
+                                    root=root)
     report = markdown_report(r, n_lights)
     write_json_atomic(js, r)
     write_text_atomic(md, report + "\n")

@@ -27,7 +27,8 @@ class EvalConfig:
     threads: int = arg("CPU threads for torch", default=2)
     root: Literal["estimated", "learned", "true"] | None = arg(
         "dataset split: the protocol, g and h from the mask (estimated, or learned: corrected by the root net) "
-        "or the subject's true ones (the paper's); the dataset must have been made so (studio synth dataset --root)",
+        "or the subject's true ones (the paper's); the dataset must have been made so (studio synth dataset --root). "
+        "Sequence: the root the CNN's input is canonicalised on (default: the checkpoint's)",
         default=None)
     flip_average: bool = arg("dataset split: horizontal-flip test-time averaging for the CNN (twice the cost)",
                              default=False)
@@ -40,7 +41,8 @@ def run(cfg: EvalConfig) -> dict:
 
     if not (cfg.data / "dataset.json").exists() and (cfg.data / "calib.json").exists():
         return run_eval_sequence(cfg.checkpoint, cfg.data, cfg.out, cfg.cameras or None, cfg.lights,
-                                 limit=cfg.limit, device=cfg.device, threads=cfg.threads, force=cfg.force)
+                                 limit=cfg.limit, device=cfg.device, threads=cfg.threads, force=cfg.force,
+                                 root=cfg.root)
     return run_eval_split(cfg.checkpoint, cfg.data, cfg.out, cfg.split, cfg.limit, cfg.batch_size, cfg.device,
                           threads=cfg.threads, force=cfg.force, flip=cfg.flip_average, root=cfg.root)
 

@@ -45,3 +45,16 @@ def test_sequence_eval_scores_every_method_and_the_subject(sequence, tmp_path):
     assert grid.shape == (2 * 3 * 34, 4 * 34, 3)  # cameras x lights rows; mask + 3 methods, 32 px + border
     assert cv2.imread(str(out / "theta_iou.png")) is not None
 
+
+
+def test_the_cnn_can_be_scored_on_the_learned_root(tiny_synthetic, tmp_path):
+    from calib.errors import InputError
+    from studio.bench.eval_sequence import evaluate_sequence
+
+    seq, ckpt = tiny_synthetic
+    est, _ = evaluate_sequence(ckpt, seq, n_lights=1, limit=1)
+    learned, _ = evaluate_sequence(ckpt, seq, n_lights=1, limit=1, root="learned")
+    assert (est["root"], learned["root"]) == ("estimated", "learned")
+    assert est["subject"]["g_err_cm"]["mean"] != learned["subject"]["g_err_cm"]["mean"]
+    with pytest.raises(InputError, match="estimated or the learned root"):
+        evaluate_sequence(ckpt, seq, n_lights=1, limit=1, root="true")
