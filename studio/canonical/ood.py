@@ -254,9 +254,9 @@ class MaskShapeModel:
 def default_path(weights=None) -> Path:
     """The mask shape statistics next to ``weights`` (default: the shipped CNN): same stem + ``.ood.json``."""
     if weights is None:
-        from studio.canonical.predict import DEFAULT_WEIGHTS
+        from studio.weights import SHADOW_CNN
 
-        weights = DEFAULT_WEIGHTS
+        weights = SHADOW_CNN
     weights = Path(weights)
     return weights.with_name(weights.stem + ".ood.json")
 

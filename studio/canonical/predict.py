@@ -20,9 +20,9 @@ from studio.canonical.checkpoint import load_model
 from studio.canonical.illumination import light_geometry, n_channels
 from studio.canonical.inputs import forward, live_inputs
 from studio.canonical.root_net import ROOTS, subject_from_mask
+from studio.weights import SHADOW_CNN
 
-WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "weights"
-DEFAULT_WEIGHTS = WEIGHTS_DIR / "shadow_cnn_128.pt"
+DEFAULT_WEIGHTS = SHADOW_CNN
 
 
 @dataclass

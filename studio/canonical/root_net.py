@@ -39,13 +39,14 @@ from calib.fileio import atomic_path
 from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from studio.canonical.canonicalize import SubjectEstimate, canonical_mask, estimate_subject, height_on_vertical
+from studio.weights import ROOT_NET
 
 FORMAT = "studio-root-net"
 FORMAT_VERSION = 1
 ROOT_N, ROOT_PAD = 128, 1.3  # the canonical frame the net reads (the shipped datasets' N and pad)
 POOL = 2                     # ROOT_N / POOL = the net's input side
 MAX_SHIFT = 0.5              # a correction that would move g by more than this many h is not applied
-WEIGHTS = Path(__file__).resolve().parents[1] / "weights" / "root_net_128.pt"
+WEIGHTS = ROOT_NET
 ROOTS = ("estimated", "learned", "true")  # how a canonical frame's g and h were found
 
 
