@@ -25,6 +25,11 @@ from studio.canonical.prior import attach_priors
 from studio.console import info, progress
 
 
+LOSSES = ("l1", "l1+dice")
+SCHEDULES = ("constant", "cosine")
+DICE_WEIGHT = 0.5  # the default weight of the soft Dice term beside L1 (L1 is on [-1, 1] targets)
+
+
 @dataclass
 class TrainSettings:
     """Optimisation settings (the architecture is a :class:`ModelConfig`)."""
@@ -44,7 +49,8 @@ class TrainSettings:
     seed: int = 0
     device: str = "cpu"
     threads: int = 2
-    loss: str = "l1"            # "l1", or "l1+dice": plus DICE_WEIGHT x soft Dice loss on the occupancy
+    loss: str = "l1"            # "l1", or "l1+dice": plus dice_weight x soft Dice loss on the occupancy
+    dice_weight: float = DICE_WEIGHT  # the soft Dice term's weight beside L1
     schedule: str = "constant"  # "constant", or "cosine": lr * (1 + cos(pi * step / max_steps)) / 2
 
     def __post_init__(self):
@@ -52,18 +58,16 @@ class TrainSettings:
             raise InputError(f"train: --loss must be one of {', '.join(LOSSES)}, got {self.loss!r}")
         if self.schedule not in SCHEDULES:
             raise InputError(f"train: --schedule must be one of {', '.join(SCHEDULES)}, got {self.schedule!r}")
+        if not 0 < self.dice_weight <= 100:
+            raise InputError(f"train: --dice-weight must be in (0, 100], got {self.dice_weight}")
         if self.schedule == "cosine" and self.max_steps <= 0:
             raise InputError("train: --schedule cosine needs --max-steps (the length of the cosine)")
 
 
-LOSSES = ("l1", "l1+dice")
-SCHEDULES = ("constant", "cosine")
-DICE_WEIGHT = 0.5  # the soft Dice term's weight beside L1 (L1 is on [-1, 1] targets)
 
-
-def loss_of(pred, target, kind: str = "l1"):
+def loss_of(pred, target, kind: str = "l1", dice_weight: float = DICE_WEIGHT):
     """The training loss of (B, 1, N, N) network outputs ``pred`` against targets in [-1, 1]: the mean L1,
-    plus for ``l1+dice`` ``DICE_WEIGHT`` times the soft Dice loss 1 - 2|P Y| / (|P| + |Y|) on the
+    plus for ``l1+dice`` ``dice_weight`` times the soft Dice loss 1 - 2|P Y| / (|P| + |Y|) on the
     occupancies (the mean over the batch; an IoU-aware term that L1 lacks: a thin limb costs L1
     little, and Dice much)."""
     import torch
@@ -74,7 +78,7 @@ def loss_of(pred, target, kind: str = "l1"):
     p, y = (pred.clamp(-1, 1) + 1) / 2, (target + 1) / 2
     inter = (p * y).sum(dim=(1, 2, 3))
     soft_dice = 1 - (2 * inter + 1.0) / (p.sum(dim=(1, 2, 3)) + y.sum(dim=(1, 2, 3)) + 1.0)
-    return l1 + DICE_WEIGHT * soft_dice.mean()
+    return l1 + dice_weight * soft_dice.mean()
 
 
 def scheduled_lr(s: TrainSettings, step: int) -> float:
@@ -311,7 +315,7 @@ def _run_epoch(model, opt, split, tr_idx, cfg: ModelConfig, s: TrainSettings, st
         flip = rng.random(len(b)) < 0.5 if s.flip else None
         x, y = batch_inputs(split, b, cfg.illumination, flip, cfg.prior)
         pred = model(torch.from_numpy(x).to(s.device))
-        loss = loss_of(pred, torch.from_numpy(y).to(s.device), s.loss)
+        loss = loss_of(pred, torch.from_numpy(y).to(s.device), s.loss, s.dice_weight)
         for group in opt.param_groups:
             group["lr"] = scheduled_lr(s, state.step)
         opt.zero_grad(set_to_none=True)
@@ -337,5 +341,5 @@ def run_train(cfg) -> TrainState:
     settings = TrainSettings(epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr, patience=cfg.patience,
                              max_train=cfg.max_train, max_steps=cfg.max_steps, max_minutes=cfg.max_minutes,
                              epoch_size=cfg.epoch_size, seed=cfg.seed, device=cfg.device, threads=cfg.threads,
-                             loss=cfg.loss, schedule=cfg.schedule)
+                             loss=cfg.loss, dice_weight=cfg.dice_weight, schedule=cfg.schedule)
     return train(cfg.data, cfg.out, mcfg, settings, resume=cfg.resume, init=cfg.init)

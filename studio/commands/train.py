@@ -32,7 +32,9 @@ class TrainConfig:
     max_steps: int = arg("stop after this many optimiser steps (0 = no limit)", default=0)
     max_minutes: float = arg("stop after the epoch that ends past this many minutes (0 = no limit)", default=0.0)
     epoch_size: int = arg("entries per epoch, a fresh random subset each (0 = a full pass)", default=0)
-    loss: Literal["l1", "l1+dice"] = arg("training loss: L1, or L1 plus 0.5 x soft Dice (IoU-aware)", default="l1")
+    loss: Literal["l1", "l1+dice"] = arg("training loss: L1, or L1 plus --dice-weight x soft Dice (IoU-aware)",
+                                         default="l1")
+    dice_weight: float = arg("the soft Dice term's weight beside L1 (with --loss l1+dice)", default=0.5)
     schedule: Literal["constant", "cosine"] = arg("learning rate: constant, or a cosine from --lr to 0 over "
                                                   "--max-steps", default="constant")
     device: str = arg("torch device: cpu, cuda, cuda:1", default="cpu")

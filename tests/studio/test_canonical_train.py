@@ -148,3 +148,17 @@ def test_trains_with_dice_and_cosine(data, tmp_path):
                                                                  schedule="cosine"))
     assert state.step == 2 and np.isfinite(state.history[-1]["train_l1"])
     assert 0.0 <= state.history[-1]["val_iou"] <= 1.0 or np.isnan(state.history[-1]["val_iou"])
+
+
+def test_the_dice_weight_scales_the_dice_term():
+    from calib.errors import InputError
+    from studio.canonical.train import loss_of
+
+    y = -torch.ones(1, 1, 8, 8)
+    y[..., 2:6, 3:5] = 1.0
+    missed = -torch.ones_like(y)
+    l1 = float(loss_of(missed, y, "l1"))
+    half, two = (float(loss_of(missed, y, "l1+dice", w)) - l1 for w in (0.5, 2.0))
+    assert two == pytest.approx(4 * half)
+    with pytest.raises(InputError, match="dice-weight"):
+        TrainSettings(loss="l1+dice", dice_weight=0.0)
