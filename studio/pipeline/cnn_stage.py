@@ -1,8 +1,9 @@
 """The CNN stage: the monocular camera's masks -> canonical shadows per light, in memory.
 
-:func:`cnn_frame` predicts one frame with the CNN, and with baselines (a) and (b) on the learned root's
-canonical frame (:mod:`studio.canonical.root_net`: it raised baseline (b) from IoU 0.524 to 0.580 on
-the test split; the CNN keeps the root its weights were trained on); :func:`run_cnn_stage` maps it over the scene's frames and writes the outputs::
+:func:`cnn_frame` predicts one frame with the CNN, and with baselines (a) and (b) on the learned
+root's canonical frame (:mod:`studio.canonical.root_net`: it raised baseline (b) from IoU 0.524 to
+0.580 on the test split; the CNN keeps the root its weights were trained on). :func:`run_cnn_stage`
+maps it over the scene's frames and writes the outputs::
 
     <light>/000000.png   # soft occupancy, 255 = occluder, on the frame's canonical plane for that light
     frames.json          # per frame the canonical frame (CanonicalFrame.to_dict, calibration frame and
@@ -60,8 +61,9 @@ class Prediction:
 def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None = None) -> dict[str, Prediction]:
     """Frame ``f`` from the monocular camera alone: method -> :class:`Prediction` for the CNN and
     baselines (a) (planar) and (b) (inflated). The CNN's canonical frame is the camera's own g and h
-    by its weights' root definition, or ``canonical`` when given (e.g. a smoothed root track); the
-    baselines' is ``canonical`` too when given, else the learned root's (:func:`studio.canonical.root_net.learned_frame`)."""
+    by its weights' root definition, or ``canonical`` when given (e.g. a smoothed root track). The
+    baselines' is ``canonical`` too when given, else the learned root's
+    (:func:`studio.canonical.root_net.learned_frame`); their times include finding it."""
     t = time.perf_counter()
     camera = scene.seq.rig[scene.mono]
     mask = scene.seq.mask(scene.mono, f)
@@ -72,9 +74,10 @@ def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None 
     t = time.perf_counter()
     frame = canonical or learned_frame(mask, camera, pred.frame, predictor.root, scene.floor, source)
     canon = pred.canonical_mask if frame is pred.frame else canonical_mask(mask, camera, frame)
+    setup = time.perf_counter() - t  # the baselines' frame: each method's time includes it
+    t = time.perf_counter()
     a = np.array([planar_shadow(mask, camera, frame, L) for L in scene.light_positions])
-    setup = time.perf_counter() - t  # the baselines' frame, shared by both
-    out["baseline_a"] = Prediction(frame, a, 1e3 * (time.perf_counter() - t))
+    out["baseline_a"] = Prediction(frame, a, 1e3 * (time.perf_counter() - t + setup))
     t = time.perf_counter()
     b = np.array([inflated_shadow(canon, camera.center, frame, L) for L in scene.light_positions])
     out["baseline_b"] = Prediction(frame, b, 1e3 * (time.perf_counter() - t + setup))
