@@ -28,6 +28,7 @@ from studio.console import info, progress
 LOSSES = ("l1", "l1+dice")
 SCHEDULES = ("constant", "cosine")
 DICE_WEIGHT = 0.5  # the default weight of the soft Dice term beside L1 (L1 is on [-1, 1] targets)
+SCORE_NAMES = {"l1": "val L1", "l1+dice": "1 - val IoU"}  # what selects the best epoch (selection_score)
 
 
 @dataclass
@@ -252,7 +253,8 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
             split, tr_idx, va_idx = _load_train(data_roots, cfg, s)  # pick up shards written meanwhile
         train_loss = _run_epoch(model, opt, split, tr_idx, cfg, s, state)
         val, val_iou = evaluate(model, split, va_idx, cfg.illumination, 2 * s.batch_size, s.device, cfg.prior)
-        _update_state(state, val, train_loss, time.perf_counter() - t0, s.min_rel_improvement)
+        _update_state(state, selection_score(s.loss, val, val_iou), train_loss, time.perf_counter() - t0,
+                      s.min_rel_improvement, val_l1=val)
         state.history[-1].update(n_train=int(len(tr_idx)), n_val=int(len(va_idx)), val_iou=val_iou)
         if state.best_epoch == state.epoch:
             save_checkpoint(out, model, cfg, meta={**meta, "epoch": state.epoch, "val_l1": val,
@@ -262,7 +264,8 @@ def train(data_roots, out, cfg: ModelConfig, s: TrainSettings, resume: bool = Fa
                         train_state={"state": asdict(state), "optimizer": opt.state_dict()})
         h = state.history[-1]
         info(f"epoch {h['epoch']} ({h['n_train']} entries): train L1 {h['train_l1']:.4f}, val L1 {h['val_l1']:.4f} "
-             f"(best {state.best_val:.4f} at epoch {state.best_epoch}), val IoU {h['val_iou']:.3f}, {h['seconds']:.0f} s")
+             f"(best {SCORE_NAMES[s.loss]} {state.best_val:.4f} at epoch {state.best_epoch}), val IoU {h['val_iou']:.3f}, "
+             f"{h['seconds']:.0f} s")
         if s.max_minutes and time.perf_counter() - started >= 60 * s.max_minutes:
             info(f"stopping: the {s.max_minutes:g}-minute budget is spent (--resume continues)")
             break
@@ -284,11 +287,18 @@ def _common_config(data_roots) -> list[dict]:
     return cfgs
 
 
+def selection_score(loss: str, val_l1: float, val_iou: float) -> float:
+    """What picks the best epoch and stops early (lower is better), in the objective's own terms: the
+    validation L1 for ``--loss l1``, and 1 - the validation IoU for the IoU-aware ``l1+dice``."""
+    return val_l1 if loss == "l1" else 1.0 - val_iou
+
+
 def _update_state(state: TrainState, val: float, train_loss: float, seconds: float,
-                  min_rel: float) -> None:
-    """Record an epoch; early-stopping bookkeeping (improvement = relative drop >= min_rel)."""
+                  min_rel: float, val_l1: float | None = None) -> None:
+    """Record an epoch whose selection score (:func:`selection_score`) is ``val``; early-stopping
+    bookkeeping (improvement = relative drop >= min_rel)."""
     state.history.append({"epoch": state.epoch, "step": state.step, "train_l1": train_loss,
-                          "val_l1": val, "seconds": seconds})
+                          "val_l1": val if val_l1 is None else val_l1, "val_score": val, "seconds": seconds})
     improved = not math.isfinite(state.best_val) or val < state.best_val * (1 - min_rel)
     if val < state.best_val:
         state.best_val, state.best_epoch = val, state.epoch

@@ -162,3 +162,16 @@ def test_the_dice_weight_scales_the_dice_term():
     assert two == pytest.approx(4 * half)
     with pytest.raises(InputError, match="dice-weight"):
         TrainSettings(loss="l1+dice", dice_weight=0.0)
+
+
+def test_the_iou_aware_loss_picks_its_epochs_by_the_validation_iou():
+    from studio.canonical.train import TrainState, _update_state, selection_score
+
+    assert selection_score("l1", 0.09, 0.6) == 0.09
+    assert selection_score("l1+dice", 0.09, 0.6) == pytest.approx(0.4)
+    state = TrainState()
+    for epoch, (l1, v_iou) in enumerate([(0.090, 0.60), (0.085, 0.59), (0.088, 0.62)]):  # L1 would pick epoch 1
+        state.epoch = epoch
+        _update_state(state, selection_score("l1+dice", l1, v_iou), 0.1, 1.0, 0.01, val_l1=l1)
+    assert state.best_epoch == 2 and state.history[1]["val_l1"] == 0.085
+    assert state.history[2]["val_score"] == pytest.approx(0.38)
