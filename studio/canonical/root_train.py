@@ -16,7 +16,7 @@ import numpy as np
 
 from calib.errors import InputError
 from calib.fileio import check_writable
-from studio.canonical.data import concat_splits, dataset_config, load_split
+from studio.canonical.data import Split, concat_splits, dataset_config, load_split
 from studio.canonical.root_net import (POOL, ROOT_N, ROOT_PAD, RootNetConfig, build_root_net, offset_targets,
                                        root_axes, save_root_net)
 from studio.console import info, progress
@@ -35,7 +35,7 @@ class RootTrainSettings:
     val_fraction: float = 0.1
 
 
-def split_arrays(split) -> dict[str, np.ndarray]:
+def split_arrays(split: Split) -> dict[str, np.ndarray]:
     """A split's entries as the net's training arrays: ``x`` (K, 1, 64, 64), ``s`` (K, 2), ``y`` (K, 2)
     float32, and ``g``, ``g_true``, ``eye`` (K, 3) world, ``h`` (K,) to score the g error."""
     a = split.arrays
@@ -62,7 +62,7 @@ def g_errors_cm(arrays: dict, offsets) -> np.ndarray:
     return 100 * np.linalg.norm(d - (d @ UP)[:, None] * UP, axis=1)
 
 
-def load_root_data(data_roots) -> "object":
+def load_root_data(data_roots) -> Split:
     """The train splits of ``data_roots`` as one split; one-line errors for a dataset of another kind."""
     splits = []
     for root in data_roots:
@@ -86,6 +86,27 @@ def predict_offsets(model, x, s, batch: int = 512) -> np.ndarray:
                for i in range(0, len(x), batch)]
     model.train()
     return np.concatenate(out) if out else np.zeros((0, 2), np.float32)
+
+
+def _epoch(model, opt, sched, data, steps: int, batch: int, gen):
+    """One pass of ``steps`` batches over ``data`` = (x, s, y) tensors, with random horizontal flips (the
+    mask mirrored and the lateral offset negated together); returns the last batch's L1 loss."""
+    import torch
+
+    x, s, y = data
+    perm = torch.randperm(len(x), generator=gen)
+    for b in range(steps):
+        i = perm[b * batch:(b + 1) * batch]
+        xb, yb = x[i], y[i].clone()
+        flip = torch.rand(len(i), generator=gen) < 0.5
+        xb = torch.where(flip[:, None, None, None], xb.flip(-1), xb)
+        yb[flip, 0] = -yb[flip, 0]
+        loss = (model(xb, s[i]) - yb).abs().mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+    return loss
 
 
 def fit_root_net(data_roots, out, settings: RootTrainSettings = RootTrainSettings(),
@@ -115,18 +136,7 @@ def fit_root_net(data_roots, out, settings: RootTrainSettings = RootTrainSetting
     gen = torch.Generator().manual_seed(settings.seed)
     history, best = [], (np.inf, -1)
     for epoch in progress(range(settings.epochs), total=settings.epochs, description="root net"):
-        perm = torch.randperm(len(tr), generator=gen)
-        for b in range(per_epoch):
-            i = perm[b * settings.batch_size:(b + 1) * settings.batch_size]
-            xb, yb = x[i], y[i].clone()
-            flip = torch.rand(len(i), generator=gen) < 0.5
-            xb = torch.where(flip[:, None, None, None], xb.flip(-1), xb)
-            yb[flip, 0] = -yb[flip, 0]
-            loss = (model(xb, s[i]) - yb).abs().mean()
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            sched.step()
+        loss = _epoch(model, opt, sched, (x, s, y), per_epoch, settings.batch_size, gen)
         err = float(g_errors_cm(val, predict_offsets(model, val["x"], val["s"])).mean())
         history.append({"epoch": epoch, "train_l1": float(loss.detach()), "val_g_err_cm": err})
         if err < best[0]:
