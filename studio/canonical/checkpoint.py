@@ -21,32 +21,45 @@ FORMAT = "studio-shadow-cnn"
 FORMAT_VERSION = 1
 
 
-def save_checkpoint(path, model, cfg: ModelConfig, train_state: dict | None = None,
-                    meta: dict | None = None) -> Path:
-    """Write ``model``'s weights and ``cfg`` (plus optional training state) to ``path`` atomically."""
+def save_weights(path, model, blob: dict) -> Path:
+    """Write ``blob`` plus ``model``'s weights (``state_dict``, on the CPU) to ``path`` atomically, with
+    ``torch.save``; the one writer of the shipped weight files' format."""
     import torch
 
-    blob = {"format": FORMAT, "format_version": FORMAT_VERSION, "model": cfg.to_dict(),
-            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-            "train": train_state or {}, "meta": meta or {}}
+    blob = {**blob, "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()}}
     with atomic_path(path, force=True) as tmp:
         torch.save(blob, tmp)
     return Path(path)
 
 
-def read_checkpoint(path) -> dict:
-    """The raw checkpoint dict, validated (format, config); errors name the file."""
+def load_weights(path, fmt: str, what: str, kind: str, missing: str) -> dict:
+    """The ``torch.save`` dict at ``path``, checked to be one of format ``fmt``; one-line InputErrors that
+    name the file: "<missing>", "not a readable <what> (...)", "not a <kind>"."""
     import torch
 
     path = Path(path)
     if not path.is_file():
-        raise InputError(f"{path}: checkpoint not found")
+        raise InputError(f"{path}: {missing}")
     try:
         blob = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as e:  # torch raises many kinds for a corrupt file
-        raise InputError(f"{path}: not a readable checkpoint ({type(e).__name__})") from None
-    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-        raise InputError(f"{path}: not a studio shadow-CNN checkpoint")
+        raise InputError(f"{path}: not a readable {what} ({type(e).__name__})") from None
+    if not isinstance(blob, dict) or blob.get("format") != fmt:
+        raise InputError(f"{path}: not a {kind}")
+    return blob
+
+
+def save_checkpoint(path, model, cfg: ModelConfig, train_state: dict | None = None,
+                    meta: dict | None = None) -> Path:
+    """Write ``model``'s weights and ``cfg`` (plus optional training state) to ``path`` atomically."""
+    return save_weights(path, model, {"format": FORMAT, "format_version": FORMAT_VERSION, "model": cfg.to_dict(),
+                                      "train": train_state or {}, "meta": meta or {}})
+
+
+def read_checkpoint(path) -> dict:
+    """The raw checkpoint dict, validated (format, config); errors name the file."""
+    path = Path(path)
+    blob = load_weights(path, FORMAT, "checkpoint", "studio shadow-CNN checkpoint", "checkpoint not found")
     version = blob.get("format_version", 0)
     if isinstance(version, bool) or not isinstance(version, int):
         raise InputError(f"{path}: checkpoint format_version must be an integer, got {str(version)[:40]!r}")

@@ -35,10 +35,10 @@ import numpy as np
 
 from calib.camera import Camera
 from calib.errors import InputError
-from calib.fileio import atomic_path
 from calib.plane import Plane
 from calib.virtual import CanonicalFrame
 from studio.canonical.canonicalize import SubjectEstimate, canonical_mask, estimate_subject, height_on_vertical
+from studio.canonical.checkpoint import load_weights, save_weights
 from studio.weights import ROOT_NET
 
 FORMAT = "studio-root-net"
@@ -125,28 +125,14 @@ def offset_targets(g, g_true, h, eye, up) -> np.ndarray:
 
 def save_root_net(path, model, cfg: RootNetConfig, meta: dict) -> Path:
     """Write the weights, their config and ``meta`` (data, measurements) to ``path`` atomically."""
-    import torch
-
-    blob = {"format": FORMAT, "format_version": FORMAT_VERSION, "config": asdict(cfg),
-            "state_dict": {k: v.detach().cpu() for k, v in model.state_dict().items()}, "meta": meta}
-    with atomic_path(path, force=True) as tmp:
-        torch.save(blob, tmp)
-    return Path(path)
+    return save_weights(path, model, {"format": FORMAT, "format_version": FORMAT_VERSION, "config": asdict(cfg),
+                                      "meta": meta})
 
 
 def load_root_net(path=None):
     """(model in eval mode, RootNetConfig, meta) from ``path`` (default: the shipped weights)."""
-    import torch
-
     path = Path(path) if path else WEIGHTS
-    if not path.is_file():
-        raise InputError(f"{path}: root net weights not found")
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as e:  # torch raises many kinds for a corrupt file
-        raise InputError(f"{path}: not a readable root net ({type(e).__name__})") from None
-    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-        raise InputError(f"{path}: not a studio root net")
+    blob = load_weights(path, FORMAT, "root net", "studio root net", "root net weights not found")
     try:
         cfg = RootNetConfig(**blob["config"])
         model = build_root_net(cfg)
