@@ -5,7 +5,9 @@ For every frame and every chosen camera, lights are placed as in training (App. 
 degrees. The CNN predicts from that one camera's mask; the reference is the true mesh
 (``truth/meshes``) rasterised on the prediction's own canonical frame (docs/design.md,
 "Compare in one frame"). Baselines (a) and (b) are scored the same way on their own frame, the learned
-root's, as in ``studio process`` (:func:`studio.canonical.root_net.learned_frame`).
+root's, as in ``studio process`` (:func:`studio.canonical.root_net.learned_frame`). ``cnn_fallback`` is
+what ``studio process`` renders by default: the CNN, except on a view whose mask shape is unusual, which
+gets baseline (b)'s shadows on the CNN's frame (:mod:`studio.canonical.predict`, ``fallback``).
 """
 
 from __future__ import annotations
@@ -26,10 +28,13 @@ from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
 from studio.canonical.canonicalize import canonical_mask
 from studio.canonical.light_sampling import appc_lights, floor_azimuth_axes
+from studio.canonical.ood import MaskShapeModel, default_path
 from studio.canonical.predict import ShadowPredictor
 from studio.canonical.root_net import learned_frame
 from studio.console import info, progress
 from studio.sequence import open_sequence
+
+SEQUENCE_METHODS = METHODS + ("cnn_fallback",)
 
 
 def sequence_lights(rng, g, camera_center, thetas, floor: Plane = Plane.floor()) -> np.ndarray:
@@ -63,6 +68,7 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
         if root not in ("estimated", "learned"):
             raise InputError(f"{seq_dir}: a sequence is scored on the estimated or the learned root, not the {root} one")
         predictor.root = root
+    shape = MaskShapeModel.load(default_path(predictor.path))
     names = list(cameras) if cameras else seq.names
     frames = [f for f in seq.frames if seq.truth.has_mesh(f)][: limit or None]
     rng = np.random.default_rng(seed)
@@ -81,13 +87,16 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
             base = learned_frame(mask, cam, pred.frame, predictor.root, seq.rig.floor, source)  # as studio process
             canon = canonical_mask(mask, cam, base)
             subject = root_errors(pred.frame.g, pred.frame.h, seq.truth.g(f), seq.truth.h(f), floor.normal)
+            unusual = shape is not None and shape.unusual(pred.canonical_mask) is not None
             for k, L in enumerate(lights):
                 ref = rasterize_silhouette(verts, faces, pred.frame.camera(L))
                 ref_b = ref if base is pred.frame else rasterize_silhouette(verts, faces, base.camera(L))
                 shadows = {"cnn": pred.shadows[k], "baseline_a": planar_shadow(mask, cam, base, L),
                            "baseline_b": inflated_shadow(canon, cam.center, base, L)}
-                refs = {"cnn": ref, "baseline_a": ref_b, "baseline_b": ref_b}
-                row = {"frame": f, "camera": name, "theta": float(pred.theta[k]), **subject}
+                shadows["cnn_fallback"] = (inflated_shadow(pred.canonical_mask, cam.center, pred.frame, L)
+                                           if unusual else shadows["cnn"])
+                refs = {"cnn": ref, "baseline_a": ref_b, "baseline_b": ref_b, "cnn_fallback": ref}
+                row = {"frame": f, "camera": name, "theta": float(pred.theta[k]), "unusual": unusual, **subject}
                 for method, shadow in shadows.items():
                     row.update({f"{method}_iou": iou(shadow, refs[method]), f"{method}_dice": dice(shadow, refs[method])})
                 rows.append(row)
@@ -102,7 +111,8 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
     subject = {"g_err_cm": summarize([r["g_err_cm"] for r in views]),
                "h_err_pct": summarize([r["h_err_pct"] for r in views]),
                "g_err_cm_by_camera": {c: summarize([r["g_err_cm"] for r in views if r["camera"] == c])
-                                      for c in names}}
+                                      for c in names},
+               "unusual_views": int(sum(r["unusual"] for r in views)), "views": len(views)}
     return {"sequence": str(seq_dir), "character": seq.truth.character, "motion": seq.truth.motion,
             "checkpoint": str(predictor.path), "root": predictor.root, "cameras": names, "n_frames": len(frames),
             "summary_over_frames": {k: summarize(v) for k, v in per_frame.items()}, "subject": subject,
@@ -120,7 +130,7 @@ def example_grid(examples: list[dict], path, methods=METHODS):
     return write_image_atomic(path, np.concatenate(rows, 0))
 
 
-def theta_chart(result: dict, path, n_bins: int, methods=METHODS):
+def theta_chart(result: dict, path, n_bins: int, methods=SEQUENCE_METHODS):
     """IoU@0.5 against the camera-light angle, ``n_bins`` bins over 0-180 degrees, one line per method."""
     rows = result["rows"]
     edges = np.linspace(0, 180, n_bins + 1)
@@ -139,13 +149,16 @@ def markdown_report(r: dict, n_lights: int) -> str:
     lines = [f"# Canonical shadows on {r['character']} ({r['motion']}), {r['n_frames']} frames, "
              f"cameras {', '.join(r['cameras'])}, {n_lights} lights per frame", "",
              "| method | IoU@0.5 (mean ± std over frames) | Dice@0.5 |", "|---|---|---|"]
-    for m in METHODS:
+    for m in SEQUENCE_METHODS:
         lines.append(f"| {m} | {s[m + '_iou']['mean']:.3f} ± {s[m + '_iou']['std']:.3f} | "
                      f"{s[m + '_dice']['mean']:.3f} ± {s[m + '_dice']['std']:.3f} |")
     g, h = r["subject"]["g_err_cm"], r["subject"]["h_err_pct"]
     by_cam = ", ".join(f"{c} {v['mean']:.1f}" for c, v in r["subject"]["g_err_cm_by_camera"].items())
     lines += ["", f"Subject from one camera ({r.get('root', 'estimated')} root): g error {g['mean']:.1f} ± {g['std']:.1f} cm (by camera: {by_cam}), "
               f"|h error| {h['mean']:.1f} ± {h['std']:.1f} %."]
+    sub = r["subject"]
+    lines += ["", f"cnn_fallback: the CNN, with baseline (b) on the {sub['unusual_views']} of {sub['views']} views "
+              "whose mask shape is unusual (what studio process renders by default)."]
     lines += ["", "`theta_iou.png`: IoU against the camera-light angle. `examples.png`: the middle frame, one row "
               "per camera and light: the canonical mask, then cnn, baseline_a and baseline_b over the truth "
               "(white both, red missed, cyan spurious)."]

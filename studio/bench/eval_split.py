@@ -4,7 +4,8 @@ For every entry: the CNN's canonical shadow, baseline (a)'s (planar homography) 
 baseline (b)'s (inflated silhouette), all scored against the true mesh's canonical shadow
 on the same canonical frame (RMSE, IoU and Dice at 0.5 / 0.95 / 0.99, and the IoU on the truth's
 thin parts, ``iou_thin@0.5``: :func:`reports.metrics.thin_iou`), and Dice and the thin-part IoU in 18
-theta bins of 10 degrees.
+theta bins of 10 degrees. ``cnn_fallback`` is the CNN with baseline (b)'s shadow on the entries whose mask
+shape is unusual, as ``studio process`` renders by default (:mod:`studio.canonical.predict`).
 """
 
 from __future__ import annotations
@@ -50,6 +51,17 @@ def baseline_split(split, idx, pad: float) -> np.ndarray:
         out.append(planar_shadow(mask, entry_camera(split, i), entry_frame(split, i, pad),
                                  split.arrays["light"][i]))
     return np.stack(out)
+
+
+def unusual_entries(split, idx, checkpoint) -> np.ndarray:
+    """(K,) bool: the entries ``idx`` whose canonical mask's shape is unusual by the statistics shipped beside
+    ``checkpoint`` (all False where there are none)."""
+    from studio.canonical.ood import MaskShapeModel, default_path
+
+    shape = MaskShapeModel.load(default_path(checkpoint))
+    if shape is None:
+        return np.zeros(len(idx), bool)
+    return np.array([shape.unusual(c) is not None for c in split.masks("canon", idx)], bool)
 
 
 def score(preds: dict[str, np.ndarray], ref, theta) -> dict:
@@ -119,11 +131,14 @@ def evaluate(checkpoint, data_root, split_name: str = "test", limit: int = 0, ba
     preds = {"cnn": predict_split(model, split, idx, cfg.illumination, batch_size, device, cfg.prior, flip),
              "baseline_a": baseline_split(split, idx, pad),
              "baseline_b": inflated_split(split, idx, pad)}
+    unusual = unusual_entries(split, idx, checkpoint)
+    preds["cnn_fallback"] = np.where(unusual[:, None, None], preds["baseline_b"], preds["cnn"])
     ref = split.masks("shadow", idx)
     result = score(preds, ref, split.arrays["theta"][idx])
     a = split.arrays
     err = root_errors(a["g"][idx], a["h"][idx], a["g_true"][idx], a["h_true"][idx])  # the dataset's floor: z = 0
     result["subject"] = {k: summarize(v) for k, v in err.items()}
+    result["unusual_entries"] = int(unusual.sum())
     result.update({"checkpoint": str(checkpoint), "data": str(data_root), "split": split_name,
                    "model": cfg.to_dict(), "flip_average": flip})
     return result, preds, idx, split
@@ -164,12 +179,14 @@ def run_eval_split(checkpoint, data, out, split: str = "test", limit: int = 0, b
     subj = result["subject"]
     table += (f"\nSubject from one camera: g error {subj['g_err_cm']['mean']:.1f} ± "
               f"{subj['g_err_cm']['std']:.1f} cm, |h error| {subj['h_err_pct']['mean']:.1f} ± "
-              f"{subj['h_err_pct']['std']:.1f} %.\n")
+              f"{subj['h_err_pct']['std']:.1f} %.\n"
+              f"\ncnn_fallback: the CNN, with baseline (b) on the {result['unusual_entries']} entries whose mask "
+              "shape is unusual (what studio process renders by default).\n")
     write_json_atomic(paths["json"], result)
     write_text_atomic(paths["md"], f"# Canonical shadows, split {split!r} of {data} ({root} root)\n\n{table}")
     theta_chart(result, paths["chart"])
     theta_chart(result, paths["thin_chart"], "thin_iou")
-    example_grid(split_data, idx, preds, paths["grid"])
+    example_grid(split_data, idx, {m: preds[m] for m in METHODS}, paths["grid"])
     info(table)
     info(f"wrote {', '.join(str(p) for p in paths.values())}")
     return result

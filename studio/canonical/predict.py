@@ -1,6 +1,14 @@
 """Run-time use of the CNN: one camera's mask + lights -> canonical shadows (what ``studio process`` calls).
 
 The shipped weights live in ``studio/weights/`` and load with no network.
+
+With ``fallback="inflated"``, a mask whose shape lies outside the training masks
+(:meth:`studio.canonical.ood.MaskShapeModel.unusual`, the statistics shipped beside the weights) gets
+baseline (b)'s shadows (:mod:`studio.canonical.baseline_inflate`) on the same canonical frame instead of
+the CNN's: a method that needs no training does not fail the way a network does far from its data.
+Measured (docs/cnn/README.md, "The fallback"): RobotExpressive, every view unusual, IoU 0.260 -> 0.531;
+the MakeHuman test split (5 of 2,000 entries unusual) and CesiumMan and RiggedFigure (none) keep the
+CNN's figures.
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ from studio.canonical.root_net import ROOTS, subject_from_mask
 from studio.weights import SHADOW_CNN
 
 DEFAULT_WEIGHTS = SHADOW_CNN
+FALLBACKS = ("inflated", "none")  # what replaces the CNN on an unusual mask shape
 
 
 @dataclass
@@ -35,6 +44,8 @@ class CanonicalPrediction:
         shadows: (K, N, N) float32 occupancy in [0, 1], one per light (canonical shadow planes).
         lights: (K, 3) float, world.
         theta: (K,) camera-light planar angles in degrees.
+        fallback: None where the shadows are the CNN's; else why they are baseline (b)'s (the mask's
+            shape is unusual).
     """
 
     frame: CanonicalFrame
@@ -42,6 +53,7 @@ class CanonicalPrediction:
     shadows: np.ndarray
     lights: np.ndarray
     theta: np.ndarray
+    fallback: str | None = None
 
 
 def stored_root(blob: dict, path: Path) -> str:
@@ -75,9 +87,12 @@ class ShadowPredictor:
     """A loaded CNN; ``predict`` canonicalises a mask and predicts the shadow for each light.
 
     ``flip``: horizontal-flip test-time averaging (:func:`studio.canonical.inputs.forward`).
+    ``fallback``: "inflated" gives an unusual mask baseline (b)'s shadows (module docstring); "none" always
+    runs the CNN. Weights without shape statistics beside them (``<stem>.ood.json``) have no fallback.
     """
 
-    def __init__(self, checkpoint=None, device: str = "cpu", pad: float = DEFAULT_PAD, flip: bool = False):
+    def __init__(self, checkpoint=None, device: str = "cpu", pad: float = DEFAULT_PAD, flip: bool = False,
+                 fallback: str = "none"):
         path = Path(checkpoint) if checkpoint else DEFAULT_WEIGHTS
         if not path.is_file():
             raise InputError(f"{path}: CNN weights not found" + (
@@ -85,6 +100,14 @@ class ShadowPredictor:
         self.model, self.cfg, blob = load_model(path, device=device)
         self.device, self.pad, self.path, self.flip = device, stored_pad(blob, path, pad), path, flip
         self.root = runtime_root(blob, path)
+        if fallback not in FALLBACKS:
+            raise InputError(f"fallback must be one of {', '.join(FALLBACKS)}, not {str(fallback)[:40]!r}")
+        self.fallback = fallback
+        self.shape = None
+        if fallback == "inflated":
+            from studio.canonical.ood import MaskShapeModel, default_path
+
+            self.shape = MaskShapeModel.load(default_path(path))
         wanted = 1 + n_channels(self.cfg.illumination) + self.cfg.prior
         if self.cfg.in_channels != wanted:
             raise InputError(f"{path}: the model reads {self.cfg.in_channels} input channels, but its "
@@ -112,11 +135,14 @@ class ShadowPredictor:
         canon = canonical_mask(mask, camera, frame)
         lights = np.asarray(lights, float).reshape(-1, 3)
         geoms = [light_geometry(L, camera.center, frame.center, frame.up) for L in lights]
+        theta = np.array([g.theta for g in geoms])
+        reason = self.shape.unusual(canon) if self.shape is not None and len(lights) else None
+        if reason is not None:
+            y = np.stack([inflated_shadow(canon, camera.center, frame, L) for L in lights])
+            return CanonicalPrediction(frame, canon, y, lights, theta, f"{reason}: baseline (b) used")
         priors = [self._prior(canon, camera, frame, L) for L in lights]
         x = np.stack([live_inputs(canon >= 0.5, g, self.n, self.cfg.illumination, p) for g, p in zip(geoms, priors)])
-        y = forward(self.model, x, self.device, self.flip)
-        return CanonicalPrediction(frame, canon, y, lights,
-                                   np.array([g.theta for g in geoms]))
+        return CanonicalPrediction(frame, canon, forward(self.model, x, self.device, self.flip), lights, theta)
 
     def _prior(self, canon, camera: Camera, frame: CanonicalFrame, light):
         """Baseline (b)'s shadow for models that read it (``cfg.prior``), else None."""

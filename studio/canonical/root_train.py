@@ -18,7 +18,7 @@ from calib.errors import InputError
 from calib.fileio import check_writable
 from studio.canonical.data import Split, concat_splits, dataset_config, load_split
 from studio.canonical.root_net import (POOL, ROOT_N, ROOT_PAD, RootNetConfig, build_root_net, offset_targets,
-                                       root_axes, save_root_net)
+                                       pooled, predict_offsets, root_axes, save_root_net)
 from studio.console import info, progress
 
 UP = np.array([0.0, 0.0, 1.0])  # the datasets' world up (their floor is z = 0)
@@ -35,13 +35,15 @@ class RootTrainSettings:
     val_fraction: float = 0.1
 
 
-def split_arrays(split: Split) -> dict[str, np.ndarray]:
-    """A split's entries as the net's training arrays: ``x`` (K, 1, 64, 64), ``s`` (K, 2), ``y`` (K, 2)
-    float32, and ``g``, ``g_true``, ``eye`` (K, 3) world, ``h`` (K,) to score the g error."""
+def split_arrays(split: Split, pool: int = POOL) -> dict[str, np.ndarray]:
+    """A split's entries as the net's training arrays: ``x`` (K, 1, S, S) with S = 128 / ``pool``, ``s``
+    (K, 2), ``y`` (K, 2) float32, and ``g``, ``g_true``, ``eye`` (K, 3) world, ``h`` (K,) to score the g error."""
     a = split.arrays
-    idx = np.arange(len(split))
-    side = ROOT_N // POOL
-    x = split.masks("canon", idx).astype(np.float32).reshape(-1, side, POOL, side, POOL).mean(axis=(2, 4))
+    side = ROOT_N // pool
+    x = np.zeros((len(split), side, side), np.float32)
+    for i in range(0, len(split), 4096):  # in chunks: the unpacked masks are 16 kB each
+        idx = np.arange(i, min(i + 4096, len(split)))
+        x[idx] = pooled(split.masks("canon", idx), pool)
     eye = -np.einsum("kji,kj->ki", a["R"], a["t"])          # camera centres: -R^T t
     g, h = a["g"].astype(float), a["h"].astype(float)
     center = g + 0.5 * h[:, None] * UP
@@ -74,18 +76,6 @@ def load_root_data(data_roots) -> Split:
             raise InputError(f"{root}: N = {cfg['n']}, pad {cfg['pad']}; the root net reads N = {ROOT_N}, pad {ROOT_PAD}")
         splits.append(load_split(root, "train", KEYS))
     return concat_splits(splits)
-
-
-def predict_offsets(model, x, s, batch: int = 512) -> np.ndarray:
-    """(K, 2) offsets of ``model`` for inputs ``x`` (K, 1, 64, 64), ``s`` (K, 2)."""
-    import torch
-
-    model.eval()
-    with torch.no_grad():
-        out = [model(torch.from_numpy(x[i:i + batch]), torch.from_numpy(s[i:i + batch])).numpy()
-               for i in range(0, len(x), batch)]
-    model.train()
-    return np.concatenate(out) if out else np.zeros((0, 2), np.float32)
 
 
 def _epoch(model, opt, sched, data, steps: int, batch: int, gen):
@@ -123,7 +113,7 @@ def fit_root_net(data_roots, out, settings: RootTrainSettings = RootTrainSetting
     tr, va = split_validation(split.arrays["shard"], settings.val_fraction)
     if len(tr) == 0 or len(va) == 0:
         raise InputError(f"{', '.join(map(str, data_roots))}: too few shards to hold out validation ones")
-    arr = split_arrays(split)
+    arr = split_arrays(split, cfg.pool)
     x, s, y = (torch.from_numpy(arr[k][tr]) for k in ("x", "s", "y"))
     val = {k: v[va] for k, v in arr.items()}
     base = float(g_errors_cm(val, np.zeros((len(va), 2))).mean())

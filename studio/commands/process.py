@@ -24,6 +24,9 @@ class ProcessConfig:
                                                        "(default: calib.json's 'units', else m)", default=None)
     checkpoint: Path | None = arg("CNN checkpoint (default: the shipped weights)", default=None)
     flip_average: bool = arg("horizontal-flip test-time averaging for the CNN (twice its cost)", default=False)
+    fallback: Literal["inflated", "none"] = arg("where the mask's shape is unlike the CNN's training masks, use "
+                                                "baseline (b)'s inflated silhouette instead (inflated) or the CNN "
+                                                "anyway (none)", default="inflated")
     temporal: list[str] = arg("temporal smoothing of the CNN's shadows, each scored: none, ema[:alpha=0.5], "
                               "median[:window=5], flow[:window=5,sigma=1.5] (several may be given)",
                               default_factory=lambda: ["none"])
@@ -61,7 +64,8 @@ def run_process_command(cfg: ProcessConfig) -> None:
                            lights=parse_lights(cfg.lights), frames=cfg.frames, units=cfg.units, outside=cfg.outside)
     run_process(ProcessOptions(scene=request, out=Path(out), hull=HullConfig(resolution=cfg.resolution,
                                                                              outside=cfg.outside),
-                               checkpoint=cfg.checkpoint, flip_average=cfg.flip_average, temporal=cfg.temporal,
+                               checkpoint=cfg.checkpoint, flip_average=cfg.flip_average, fallback=cfg.fallback,
+                               temporal=cfg.temporal,
                                render=cfg.render,
                                report=cfg.report, render_mode=cfg.render_mode, sweep=cfg.sweep, preset=cfg.preset,
                                width=cfg.width, samples=cfg.samples, workers=cfg.workers,

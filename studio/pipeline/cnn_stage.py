@@ -47,11 +47,14 @@ class Prediction:
         canonical: the canonical frame the shadows live on.
         shadows: (K, N, N) float in [0, 1], one per scene light, on ``canonical``'s plane for it.
         ms: milliseconds this method took for the frame.
+        fallback: for the CNN, None where the shadows are its own, else why they are baseline (b)'s
+            (an unusual mask shape, :class:`studio.canonical.predict.ShadowPredictor`'s ``fallback``).
     """
 
     canonical: CanonicalFrame
     shadows: np.ndarray
     ms: float
+    fallback: str | None = None
 
     def textures(self) -> np.ndarray:
         """(K, N, N) uint8, 255 = occluder: the shadows as written (and as the render uses them)."""
@@ -70,7 +73,7 @@ def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None 
     source = f"{scene.mono} frame {f}"
     pred = predictor.predict(mask, camera, scene.light_positions, floor=scene.floor, up=scene.up,
                              source=source, frame=canonical)
-    out = {"cnn": Prediction(pred.frame, pred.shadows, 1e3 * (time.perf_counter() - t))}
+    out = {"cnn": Prediction(pred.frame, pred.shadows, 1e3 * (time.perf_counter() - t), pred.fallback)}
     t = time.perf_counter()
     frame = canonical or learned_frame(mask, camera, pred.frame, predictor.root, scene.floor, source)
     canon = pred.canonical_mask if frame is pred.frame else canonical_mask(mask, camera, frame)
@@ -99,7 +102,7 @@ def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: Frame
             results[f] = got
     todo = [f for f in scene.frames if f not in results]
     pool = pool or FramePool(1)
-    source = predictor if pool.client is None else (str(predictor.path), predictor.flip)  # a worker loads them
+    source = predictor if pool.client is None else (str(predictor.path), predictor.flip, predictor.fallback)  # a worker loads them
     done = pool.map(_predict_frame, todo, (scene, source, out), forks=False)
     for f, (preds, files) in progress(done, total=len(todo), description=f"CNN shadows ({scene.mono})"):
         results[f] = preds
@@ -113,12 +116,12 @@ def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: Frame
 
 def _predict_frame(f: int, scene: Scene, predictor, out: Path | None) -> tuple[dict[str, Prediction], list[Path]]:
     """Frame ``f``'s predictions (:func:`cnn_frame`) and the CNN textures written to ``out``.
-    ``predictor``: a loaded predictor, or (checkpoint path, flip) to load once per process."""
+    ``predictor``: a loaded predictor, or (checkpoint path, flip, fallback) to load once per process."""
     if isinstance(predictor, tuple):
         from studio.canonical.predict import ShadowPredictor
 
-        path, flip = predictor
-        predictor = per_process("cnn", (path, flip), lambda: ShadowPredictor(path, flip=flip))
+        path, flip, fallback = predictor
+        predictor = per_process("cnn", predictor, lambda: ShadowPredictor(path, flip=flip, fallback=fallback))
     preds = cnn_frame(scene, predictor, f)
     return preds, (write_textures(scene, out, f, preds["cnn"]) if out is not None else [])
 
@@ -126,6 +129,7 @@ def _predict_frame(f: int, scene: Scene, predictor, out: Path | None) -> tuple[d
 def frame_digest(scene: Scene, predictor, f: int) -> str:
     """The digest of everything frame ``f``'s predictions depend on (:mod:`studio.pipeline.resume`)."""
     return Digest().add(code_digest(*STAGE_CODE["cnn"]), digest_of_file(predictor.path), predictor.pad, predictor.flip,
+                        predictor.fallback,
                         digest_of_file(ROOT_WEIGHTS), scene.seq.rig[scene.mono], scene.seq.mask(scene.mono, f), scene.floor, scene.up,
                         scene.light_names, scene.light_positions).hex()
 
@@ -146,8 +150,8 @@ def write_frames_json(scene: Scene, out: Path, preds: dict[int, Prediction], pre
     def entry(f: int, r: Prediction) -> dict:
         c = r.canonical
         user = c.mapped(back)
-        return {"frame": f, "ms": round(r.ms, 2), "canonical": user.to_dict(), "canonical_internal": c.to_dict(),
-                "planes": {n: user.to_dict(L) for n, L in zip(scene.light_names, user_lights)}}
+        return {"frame": f, "ms": round(r.ms, 2), "fallback": r.fallback, "canonical": user.to_dict(),
+                "canonical_internal": c.to_dict(), "planes": {n: user.to_dict(L) for n, L in zip(scene.light_names, user_lights)}}
 
     meta = {} if predictor is None else {"checkpoint": str(predictor.path), "pad": predictor.pad, "n": predictor.n}
     write_json_atomic(out / "frames.json", {

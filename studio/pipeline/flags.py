@@ -67,7 +67,8 @@ RULES = (
          0.85, "the full stress run on the demo (1,596 hull frames): recall 0.88 at catching hull IoU < 0.5, "
                "precision 0.17 (one camera 1 degree off already lowers its coverage to 0.77, and names it, while "
                "the hull keeps IoU 0.94)"),
-    Rule("unusual_shape", "cnn", "the CNN's input is unlike its training masks (shape distance over {t:.1f})", None,
+    Rule("unusual_shape", "cnn", "the CNN's input is unlike its training masks (shape distance over {t:.1f}); with "
+         "--fallback inflated (the default) the frame got baseline (b)'s shadows instead", None,
          "the 99th percentile of the training masks' distances (studio/weights/*.ood.json)"),
     Rule("light_range", "cnn", "a light outside the CNN's training range", None,
          "paper App. C ranges (studio.canonical.light_sampling)"),

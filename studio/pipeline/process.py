@@ -70,6 +70,7 @@ class ProcessOptions:
     hull: HullConfig = field(default_factory=HullConfig)
     checkpoint: Path | None = None
     flip_average: bool = False
+    fallback: str = "inflated"
     temporal: list[str] = field(default_factory=lambda: ["none"])
     render: bool = True
     render_mode: str = "cycles"
@@ -83,11 +84,11 @@ class ProcessOptions:
     force: bool = False
 
 
-def _load_predictor(checkpoint, flip: bool = False):
+def _load_predictor(checkpoint, flip: bool = False, fallback: str = "inflated"):
     if checkpoint is None and not DEFAULT_WEIGHTS.is_file():
         warn(f"no shipped CNN weights at {DEFAULT_WEIGHTS}: the CNN stage is skipped (pass --checkpoint)")
         return None
-    return ShadowPredictor(checkpoint, flip=flip)
+    return ShadowPredictor(checkpoint, flip=flip, fallback=fallback)
 
 
 class _Timer:
@@ -122,7 +123,7 @@ def run_process(opts: ProcessOptions) -> dict:
     if earlier is not None:
         return _unchanged(folder, earlier)
     timer = _Timer()
-    predictor = _load_predictor(opts.checkpoint, opts.flip_average)
+    predictor = _load_predictor(opts.checkpoint, opts.flip_average, opts.fallback)
     n = predictor.n if predictor else opts.hull.texture_size
     specs = parse_specs(opts.temporal)
     scene = build_scene(opts.scene)
@@ -258,6 +259,7 @@ def _run_stages(opts: ProcessOptions, scene: Scene, predictor, specs: list[str],
 def _settings(opts: ProcessOptions, render_cfg: RenderConfig, specs: list[str]) -> dict:
     return {"voxel grid R": opts.hull.resolution, "outside": opts.hull.outside,
             "checkpoint": str(opts.checkpoint or DEFAULT_WEIGHTS), "CNN flip averaging": opts.flip_average,
+            "CNN fallback": opts.fallback,
             "temporal": ", ".join(specs) or "none",
             "render": (f"{opts.render_mode}, {render_cfg.quality.name}, {render_cfg.quality.samples} samples"
                        if opts.render else "off")}

@@ -34,7 +34,9 @@ def test_eval_command_writes_json_table_and_charts(tmp_path):
     out = tmp_path / "eval"
     assert main(["eval", str(tmp_path / "m.pt"), str(tmp_path / "ds"), "--out", str(out), "--threads", "1"]) == 0
     result = json.loads((out / "eval.json").read_text())
-    assert result["n"] == 8 and set(result["methods"]) == {"cnn", "baseline_a", "baseline_b"}
+    assert result["n"] == 8 and set(result["methods"]) == {"cnn", "baseline_a", "baseline_b", "cnn_fallback"}
+    entries = {m: r["per_entry"]["iou@0.5"] for m, r in result["methods"].items()}
+    assert result["unusual_entries"] == 0 and entries["cnn_fallback"] == entries["cnn"]  # no m.ood.json: no fallback
     for base in ("baseline_a", "baseline_b"):  # real, if poor, baselines
         assert result["methods"][base]["summary"]["iou@0.5"]["mean"] > 0.05
     for name in ("eval.md", "theta_dice.png", "theta_thin.png", "examples.png"):
@@ -42,3 +44,14 @@ def test_eval_command_writes_json_table_and_charts(tmp_path):
     bins = result["methods"]["baseline_b"]["theta_bins"]
     assert len(bins["thin_iou_mean"]) == len(bins["dice_mean"]) == 18
     assert main(["eval", str(tmp_path / "m.pt"), str(tmp_path / "ds"), "--out", str(out)]) == 1  # no --force
+
+    from dataclasses import replace
+
+    from studio.canonical.ood import MaskShapeModel
+
+    replace(MaskShapeModel.load(), threshold=1e-3).save(tmp_path / "m.ood.json")  # every mask is unusual
+    assert main(["eval", str(tmp_path / "m.pt"), str(tmp_path / "ds"), "--out", str(out), "--threads", "1",
+                 "--force"]) == 0
+    result = json.loads((out / "eval.json").read_text())
+    entries = {m: r["per_entry"]["iou@0.5"] for m, r in result["methods"].items()}
+    assert result["unusual_entries"] == 8 and entries["cnn_fallback"] == entries["baseline_b"]

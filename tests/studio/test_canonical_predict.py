@@ -79,3 +79,29 @@ def test_the_checkpoint_says_which_root_to_canonicalise_on(tmp_path):
     a = ShadowPredictor(tmp_path / "None.pt").predict(mask, cam, [[3.0, 0.5, 2.5]])
     b = ShadowPredictor(tmp_path / "learned.pt").predict(mask, cam, [[3.0, 0.5, 2.5]])
     assert not np.allclose(a.frame.g, b.frame.g)  # the root net moved g
+
+
+def test_an_unusual_mask_gets_baseline_b_when_the_fallback_is_on(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from studio.canonical.baseline_inflate import inflated_shadow
+    from studio.canonical.ood import MaskShapeModel
+
+    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
+    path = save_checkpoint(tmp_path / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
+    person = StandInPerson()
+    cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
+    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    lights = np.array([[3.0, 0.5, 2.5], [0.0, 3.0, 2.5]])
+    assert ShadowPredictor(path, fallback="inflated").shape is None  # no m.ood.json: nothing to test shapes by
+    plain = ShadowPredictor(path).predict(mask, cam, lights)
+    replace(MaskShapeModel.load(), threshold=1e-3).save(tmp_path / "m.ood.json")  # every mask is unusual
+    guarded = ShadowPredictor(path, fallback="inflated")
+    out = guarded.predict(mask, cam, lights)
+    assert plain.fallback is None and "unusual mask shape" in out.fallback and "baseline (b)" in out.fallback
+    for k, L in enumerate(lights):
+        assert np.array_equal(out.shadows[k], inflated_shadow(out.canonical_mask, cam.center, out.frame, L))
+    assert not np.array_equal(out.shadows, plain.shadows)
+    assert ShadowPredictor(path, fallback="none").predict(mask, cam, lights).fallback is None
+    with pytest.raises(InputError, match="fallback"):
+        ShadowPredictor(path, fallback="hull")

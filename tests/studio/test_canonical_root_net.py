@@ -10,9 +10,10 @@ from calib.errors import InputError  # noqa: E402
 from calib.virtual import CanonicalFrame  # noqa: E402
 from recon.raster import rasterize_silhouette  # noqa: E402
 from studio.canonical import root_net  # noqa: E402
-from studio.canonical.canonicalize import estimate_subject  # noqa: E402
+from studio.canonical.canonicalize import canonical_mask, estimate_subject  # noqa: E402
 from studio.canonical.root_net import (MAX_SHIFT, RootNetConfig, RootRefiner, build_root_net, load_root_net,  # noqa: E402
-                                       offset_targets, root_axes, root_inputs, save_root_net, subject_from_mask)
+                                       offset_targets, predict_offsets, root_axes, root_inputs, save_root_net,
+                                       subject_from_mask)
 from studio.canonical.root_train import RootTrainSettings, fit_root_net, g_errors_cm, split_arrays  # noqa: E402
 from studio.canonical.data import load_split  # noqa: E402
 from tests.studio.standin import StandInPerson, StandInSource, tiny_dataset_config  # noqa: E402
@@ -27,14 +28,24 @@ def _view():
 
 
 class _Constant(torch.nn.Module):
-    """A stand-in root net that always answers ``offset`` (lateral, depth) in units of h."""
+    """A stand-in root net that answers ``offset`` (lateral, depth) in units of h, its lateral part signed by
+    which half of the mask holds more of it, so that a mirrored mask gets the mirrored offset (as the
+    trained net has learned to do) and flip averaging keeps it."""
 
     def __init__(self, offset):
         super().__init__()
         self.offset = torch.tensor([offset], dtype=torch.float32)
 
     def forward(self, x, s):
-        return self.offset.expand(len(x), 2)
+        ramp = torch.linspace(-1, 1, x.shape[-1])
+        side = torch.sign((x * ramp).sum(dim=(1, 2, 3)))
+        return torch.stack([self.offset[0, 0] * side, self.offset[0, 1].expand(len(x))], 1)
+
+
+def _lateral_sign(mask, cam, est):
+    frame = CanonicalFrame(est.g, est.h, n=128, pad=1.3, up=UP)
+    x, _ = root_inputs(canonical_mask(mask, cam, frame), cam.center, frame.center, frame.h, UP)
+    return float(np.sign((x * np.linspace(-1, 1, x.shape[-1])).sum()))
 
 
 def _refiner(offset, shape=None):
@@ -80,8 +91,34 @@ def test_refine_moves_g_along_the_axes_by_h_and_measures_h_again():
     est = estimate_subject(mask, cam)
     out = _refiner([0.1, -0.05]).refine(est, mask, cam, UP)
     lateral, depth = root_axes(est.g, cam.center, UP)
-    assert np.allclose(out.g, est.g + est.h * (0.1 * lateral - 0.05 * depth))
+    sign = _lateral_sign(mask, cam, est)
+    assert sign != 0
+    assert np.allclose(out.g, est.g + est.h * (0.1 * sign * lateral - 0.05 * depth))
     assert out.root == "learned" and abs(out.h - est.h) < 0.1 and out.h != est.h
+
+
+def test_flip_averaging_cancels_a_lateral_offset_that_ignores_the_mirror_and_keeps_one_that_follows_it():
+    x = np.zeros((2, 1, 64, 64), np.float32)
+    x[:, 0, 10:50, 5:30] = 1.0  # off to the left
+    s = np.ones((2, 2), np.float32)
+    assert np.allclose(predict_offsets(_Constant([0.1, -0.05]), x, s), [[-0.1, -0.05]] * 2)
+
+    class Blind(torch.nn.Module):
+        def forward(self, x, s):
+            return torch.tensor([[0.1, -0.05]]).expand(len(x), 2)
+
+    assert np.allclose(predict_offsets(Blind(), x, s), [[0.0, -0.05]] * 2)
+    assert predict_offsets(Blind(), x[:0], s[:0]).shape == (0, 2)
+
+
+def test_pool_one_reads_the_mask_at_full_size():
+    cfg = RootNetConfig(channels=4, hidden=8, pool=1)
+    y = build_root_net(cfg)(torch.zeros(3, 1, 128, 128), torch.zeros(3, 2))
+    assert cfg.side == 128 and y.shape == (3, 2)
+    x, _ = root_inputs(np.ones((128, 128)), [3, 0, 2], [0, 0, 0.9], 1.8, UP, pool=1)
+    assert x.shape == (1, 128, 128)
+    with pytest.raises(ValueError, match="pool"):
+        RootNetConfig(pool=3)
 
 
 def test_refine_keeps_the_estimate_for_an_unusual_shape_or_a_wild_offset():
