@@ -29,7 +29,7 @@ from studio.canonical.baseline_planar import planar_shadow
 from studio.canonical.canonicalize import canonical_mask
 from studio.canonical.root_net import WEIGHTS as ROOT_WEIGHTS
 from studio.canonical.root_net import learned_frame
-from studio.console import progress
+from studio.console import progress, warn
 from studio.pipeline.parallel import per_process
 from studio.pipeline.pool import FramePool
 from studio.pipeline.resume import STAGE_CODE, Digest, FrameCache, code_digest, digest_of_file
@@ -109,6 +109,10 @@ def run_cnn_stage(scene: Scene, predictor, out: Path | None = None, cache: Frame
         if cached:
             cache.put(f, digests[f], preds, files)
     results = {f: results[f] for f in scene.frames}
+    fell_back = [f for f, r in results.items() if r["cnn"].fallback is not None]
+    if fell_back:
+        warn(f"CNN: {len(fell_back)} of {len(results)} frames have a mask shape unlike the training masks "
+             f"(first: frame {fell_back[0]}); they got baseline (b)'s shadows (--fallback none keeps the CNN's)")
     if out is not None:
         write_frames_json(scene, out, {f: r["cnn"] for f, r in results.items()}, predictor)
     return results

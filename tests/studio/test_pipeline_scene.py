@@ -142,6 +142,7 @@ def test_tilted_floor_gobo_lies_on_the_cnn_plane(sequence, checkpoint, tmp_path)
     from studio.render.gobo import QUAD
 
     entry = json.loads((out / "cnn" / "frames.json").read_text())["frames"][-1]
+    assert entry["fallback"] is None  # the CNN's own shadows: no shape statistics beside the test checkpoint
     plane = entry["planes"]["key"]
     frame = CanonicalFrame.from_dict(plane)  # the user's (tilted) frame
     to_world = Similarity.from_dict(json.loads((out / "scene.json").read_text())["world_from_user"])
