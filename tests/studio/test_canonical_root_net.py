@@ -185,6 +185,17 @@ def test_fit_writes_the_best_epoch_and_refuses_other_datasets(root_data, tmp_pat
         fit_root_net([small], tmp_path / "s.pt", RootTrainSettings(epochs=1))
 
 
+def test_the_command_trains_at_full_size_and_refuses_a_bad_pool(root_data, tmp_path, capsys):
+    from studio.cli import main
+
+    out = tmp_path / "full.pt"
+    assert main(["train-root", str(root_data), "--out", str(out), "--epochs", "1", "--batch-size", "4",
+                 "--pool", "1", "--channels", "4"]) == 0
+    assert load_root_net(out)[1] == RootNetConfig(channels=4, pool=1)
+    assert main(["train-root", str(root_data), "--out", str(tmp_path / "p3.pt"), "--pool", "3"]) == 1
+    assert "pool must be 1, 2 or 4" in capsys.readouterr().err
+
+
 def test_a_refiner_is_loaded_once(monkeypatch):
     calls = []
     monkeypatch.setattr(root_net, "_REFINERS", {})
