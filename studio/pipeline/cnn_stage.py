@@ -61,11 +61,12 @@ class Prediction:
         return np.round(self.shadows * 255).astype(np.uint8)
 
 
-def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None = None) -> dict[str, Prediction]:
-    """Frame ``f`` from the monocular camera alone: method -> :class:`Prediction` for the CNN and
-    baselines (a) (planar) and (b) (inflated). The CNN's canonical frame is the camera's own g and h
-    by its weights' root definition, or ``canonical`` when given (e.g. a smoothed root track). The
-    baselines' is ``canonical`` too when given, else the learned root's
+def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None = None,
+              baselines: bool = True) -> dict[str, Prediction]:
+    """Frame ``f`` from the monocular camera alone: method -> :class:`Prediction` for the CNN and, with
+    ``baselines``, baselines (a) (planar) and (b) (inflated). The CNN's canonical frame is the camera's
+    own g and h by its weights' root definition, or ``canonical`` when given (e.g. a smoothed root
+    track). The baselines' is ``canonical`` too when given, else the learned root's
     (:func:`studio.canonical.root_net.learned_frame`); their times include finding it."""
     t = time.perf_counter()
     camera = scene.seq.rig[scene.mono]
@@ -74,6 +75,8 @@ def cnn_frame(scene: Scene, predictor, f: int, canonical: CanonicalFrame | None 
     pred = predictor.predict(mask, camera, scene.light_positions, floor=scene.floor, up=scene.up,
                              source=source, frame=canonical)
     out = {"cnn": Prediction(pred.frame, pred.shadows, 1e3 * (time.perf_counter() - t), pred.fallback)}
+    if not baselines:
+        return out
     t = time.perf_counter()
     frame = canonical or learned_frame(mask, camera, pred.frame, predictor.root, scene.floor, source)
     canon = pred.canonical_mask if frame is pred.frame else canonical_mask(mask, camera, frame)

@@ -71,7 +71,7 @@ def run_temporal_stage(scene: Scene, predictor, preds: dict[int, dict[str, Predi
     frames = [f for f in scene.frames if f in preds]
     track = tracked_frames(scene, preds)
     for f in progress(frames, total=len(frames), description="CNN on the root track"):
-        preds[f]["cnn_track"] = cnn_frame(scene, predictor, f, canonical=track[f])["cnn"]
+        preds[f]["cnn_track"] = cnn_frame(scene, predictor, f, canonical=track[f], baselines=False)["cnn"]
     for spec in specs:
         name, t0 = method_name(spec), time.perf_counter()
         planes = [preds[f]["cnn_track"].canonical for f in frames]

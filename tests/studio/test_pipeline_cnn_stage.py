@@ -29,6 +29,8 @@ def test_the_baselines_run_on_the_learned_root_and_a_given_frame_serves_all(tiny
     given = preds["baseline_b"].canonical
     again = cnn_frame(scene, predictor, 0, canonical=given)
     assert all(p.canonical is given for p in again.values())
+    alone = cnn_frame(scene, predictor, 0, canonical=given, baselines=False)  # the temporal stage's root track
+    assert list(alone) == ["cnn"] and np.array_equal(alone["cnn"].shadows, again["cnn"].shadows)
 
 
 def test_a_learned_root_model_shares_its_frame_with_the_baselines(tiny_synthetic):
