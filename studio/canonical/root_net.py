@@ -8,13 +8,16 @@ carries the weight, and how far its footprint reaches behind the visible edge, s
 of the legs, not in any one pixel.
 
 :class:`RootNet` reads the canonical mask on the estimated frame (N = 128, pad 1.3, averaged
-down to 64 x 64) and two numbers: the camera's elevation above the frame's centre O (radians)
+down to 64 x 64 by default, ``RootNetConfig.pool``) and two numbers: the camera's elevation above the frame's centre O (radians)
 and its distance from O in units of 5 h. It predicts the true g as an offset from the estimate,
 in units of h, along two horizontal axes of that frame:
 
 - ``lateral``: ``depth x up``, the canonical camera's image right (a mask mirrored left to right
   mirrors this offset);
 - ``depth``: the horizontal direction from the camera to the estimated g.
+
+The offset used is the mean of the net's answers for the mask and for its mirror image
+(:func:`predict_offsets`).
 
 :func:`refine_subject` applies it. It keeps the geometric estimate where the mask's shape lies
 outside the training masks (:class:`studio.canonical.ood.MaskShapeModel`), because a correction
@@ -223,7 +226,7 @@ def learned_frame(mask, camera: Camera, like: CanonicalFrame, like_root: str, fl
                   source: str = "mask") -> CanonicalFrame:
     """The learned root's canonical frame for one view, at ``like``'s N, pad and up; ``like`` itself when
     its root (``like_root``) is already the learned one. The baselines run on it: it raised baseline (b)
-    from IoU 0.524 to 0.580 on the test split (docs/cnn/README.md)."""
+    from IoU 0.524 to 0.576 on a learned-root draw of the test split (docs/cnn/README.md)."""
     if like_root == "learned":
         return like
     est = subject_from_mask(mask, camera, floor, like.up, source=source, root="learned")

@@ -2,7 +2,7 @@
 
 :func:`cnn_frame` predicts one frame with the CNN, and with baselines (a) and (b) on the learned
 root's canonical frame (:mod:`studio.canonical.root_net`: it raised baseline (b) from IoU 0.524 to
-0.580 on the test split; the CNN keeps the root its weights were trained on). :func:`run_cnn_stage`
+0.576 on a learned-root draw of the test split; the CNN keeps the root its weights were trained on). :func:`run_cnn_stage`
 maps it over the scene's frames and writes the outputs::
 
     <light>/000000.png   # soft occupancy, 255 = occluder, on the frame's canonical plane for that light
