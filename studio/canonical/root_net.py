@@ -155,7 +155,8 @@ def predict_offsets(model, x, s, batch: int = 512) -> np.ndarray:
     with torch.no_grad():
         for i in range(0, len(x), batch):
             xb, sb = torch.from_numpy(np.ascontiguousarray(x[i:i + batch])), torch.from_numpy(s[i:i + batch])
-            o, m = model(xb, sb).numpy(), model(xb.flip(-1), sb).numpy()
+            y = model(torch.cat([xb, xb.flip(-1)]), torch.cat([sb, sb])).numpy()  # one pass for both
+            o, m = y[:len(xb)], y[len(xb):]
             out.append(0.5 * (o + m * np.array([-1.0, 1.0], np.float32)))
     model.train(was_training)
     return np.concatenate(out) if out else np.zeros((0, 2), np.float32)
