@@ -146,7 +146,8 @@ def offset_targets(g, g_true, h, eye, up) -> np.ndarray:
 def predict_offsets(model, x, s, batch: int = 512) -> np.ndarray:
     """(K, 2) offsets for inputs ``x`` (K, 1, S, S), ``s`` (K, 2): the mean of the net's offsets for each
     mask and for its mirror image, whose lateral offset is negated back (the net learned both as equally
-    likely; 0.06-0.16 cm closer on the test split than the mask alone)."""
+    likely; on the test split 0.06-0.16 cm closer than the mask alone for the session 9 nets, 0.3 cm for
+    the shipped one)."""
     import torch
 
     was_training = model.training
