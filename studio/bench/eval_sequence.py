@@ -28,7 +28,7 @@ from studio.canonical.baseline_inflate import inflated_shadow
 from studio.canonical.baseline_planar import planar_shadow
 from studio.canonical.canonicalize import canonical_mask
 from studio.canonical.light_sampling import appc_lights, floor_azimuth_axes
-from studio.canonical.ood import MaskShapeModel, default_path
+from studio.canonical.ood import MaskShapeModel
 from studio.canonical.predict import ShadowPredictor
 from studio.canonical.root_net import learned_frame
 from studio.console import info, progress
@@ -68,7 +68,7 @@ def evaluate_sequence(checkpoint, seq_dir, cameras=None, n_lights: int = 6, limi
         if root not in ("estimated", "learned"):
             raise InputError(f"{seq_dir}: a sequence is scored on the estimated or the learned root, not the {root} one")
         predictor.root = root
-    shape = MaskShapeModel.load(default_path(predictor.path))
+    shape = MaskShapeModel.beside(predictor.path)
     names = list(cameras) if cameras else seq.names
     frames = [f for f in seq.frames if seq.truth.has_mesh(f)][: limit or None]
     rng = np.random.default_rng(seed)

@@ -56,9 +56,9 @@ def baseline_split(split, idx, pad: float) -> np.ndarray:
 def unusual_entries(split, idx, checkpoint) -> np.ndarray:
     """(K,) bool: the entries ``idx`` whose canonical mask's shape is unusual by the statistics shipped beside
     ``checkpoint`` (all False where there are none)."""
-    from studio.canonical.ood import MaskShapeModel, default_path
+    from studio.canonical.ood import MaskShapeModel
 
-    shape = MaskShapeModel.load(default_path(checkpoint))
+    shape = MaskShapeModel.beside(checkpoint)
     if shape is None:
         return np.zeros(len(idx), bool)
     return np.array([shape.unusual(c) is not None for c in split.masks("canon", idx)], bool)

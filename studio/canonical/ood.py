@@ -236,6 +236,11 @@ class MaskShapeModel:
                              "precision and a positive threshold)")
         return cls(mean, scale, prec, thr, source)
 
+    @classmethod
+    def beside(cls, weights) -> "MaskShapeModel | None":
+        """The statistics shipped next to the CNN ``weights`` (:func:`default_path`), or None if there are none."""
+        return cls.load(default_path(weights))
+
     def save(self, path) -> Path:
         return write_json_atomic(path, self.to_dict())
 

@@ -105,9 +105,9 @@ class ShadowPredictor:
         self.fallback = fallback
         self.shape = None
         if fallback == "inflated":
-            from studio.canonical.ood import MaskShapeModel, default_path
+            from studio.canonical.ood import MaskShapeModel
 
-            self.shape = MaskShapeModel.load(default_path(path))
+            self.shape = MaskShapeModel.beside(path)
         wanted = 1 + n_channels(self.cfg.illumination) + self.cfg.prior
         if self.cfg.in_channels != wanted:
             raise InputError(f"{path}: the model reads {self.cfg.in_channels} input channels, but its "

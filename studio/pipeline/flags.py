@@ -141,9 +141,9 @@ def frame_features(scene: Scene, hulls: dict[int, HullFrame], preds: dict[int, d
 def shape_model(weights: Path | None):
     """The mask shape statistics shipped beside ``weights`` (:class:`studio.canonical.ood.MaskShapeModel`),
     or None where there are none (the shape rule then stays silent)."""
-    from studio.canonical.ood import MaskShapeModel, default_path
+    from studio.canonical.ood import MaskShapeModel
 
-    return MaskShapeModel.load(default_path(weights)) if weights is not None else None
+    return MaskShapeModel.beside(weights) if weights is not None else None
 
 
 def input_checks(scene: Scene, f: int, cnn: Prediction, weights: Path | None = None) -> dict:

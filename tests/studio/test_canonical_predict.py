@@ -11,13 +11,24 @@ from studio.canonical.model import ModelConfig, build_model  # noqa: E402
 from studio.canonical.predict import ShadowPredictor  # noqa: E402
 from tests.studio.standin import StandInPerson  # noqa: E402
 
+TINY = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
 
-def test_predicts_one_shadow_per_light(tmp_path):
-    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
-    path = save_checkpoint(tmp_path / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
+
+def _view():
+    """(camera, (120, 160) mask): the stand-in person seen from 3 m."""
     person = StandInPerson()
     cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
-    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    return cam, rasterize_silhouette(person.pose(2.0), person.faces, cam)
+
+
+def _tiny_checkpoint(tmp_path):
+    """An untrained N = 32 model saved as ``tmp_path/m.pt``."""
+    return save_checkpoint(tmp_path / "m.pt", build_model(TINY), TINY, meta={"pad": 1.3})
+
+
+def test_predicts_one_shadow_per_light(tmp_path):
+    path = _tiny_checkpoint(tmp_path)
+    cam, mask = _view()
     lights = np.array([[3.0, 0.5, 2.5], [0.0, 3.0, 2.5]])
     out = ShadowPredictor(path).predict(mask, cam, lights)
     assert out.shadows.shape == (2, 32, 32) and out.canonical_mask.shape == (32, 32)
@@ -35,9 +46,7 @@ def test_a_prior_model_reads_baseline_b(tmp_path, monkeypatch):
     cfg = ModelConfig(n=32, in_channels=3, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8,
                       prior=True)
     path = save_checkpoint(tmp_path / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
-    person = StandInPerson()
-    cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
-    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    cam, mask = _view()
     predictor = ShadowPredictor(path)
     seen = []
     forward = predictor.model.forward
@@ -53,7 +62,7 @@ def test_flip_averaging_makes_the_cnn_mirror_equivariant():
     from studio.canonical.inputs import forward
 
     torch.manual_seed(0)
-    model = build_model(ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)).eval()
+    model = build_model(TINY).eval()
     x = np.random.default_rng(0).random((2, 2, 32, 32)).astype(np.float32)
     plain, mirrored = forward(model, x), forward(model, x[..., ::-1].copy())
     assert np.abs(plain - mirrored[..., ::-1]).max() > 1e-3  # not equivariant without it
@@ -63,7 +72,7 @@ def test_flip_averaging_makes_the_cnn_mirror_equivariant():
 
 
 def test_the_checkpoint_says_which_root_to_canonicalise_on(tmp_path):
-    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
+    cfg = TINY
     model = build_model(cfg)
     roots = {}
     for stored in (None, "estimated", "learned", "true"):
@@ -73,25 +82,20 @@ def test_the_checkpoint_says_which_root_to_canonicalise_on(tmp_path):
     bad = save_checkpoint(tmp_path / "bad.pt", model, cfg, meta={"pad": 1.3, "root": "guessed"})
     with pytest.raises(InputError, match="meta root must be one of"):
         ShadowPredictor(bad)
-    person = StandInPerson()
-    cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
-    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    cam, mask = _view()
     a = ShadowPredictor(tmp_path / "None.pt").predict(mask, cam, [[3.0, 0.5, 2.5]])
     b = ShadowPredictor(tmp_path / "learned.pt").predict(mask, cam, [[3.0, 0.5, 2.5]])
     assert not np.allclose(a.frame.g, b.frame.g)  # the root net moved g
 
 
-def test_an_unusual_mask_gets_baseline_b_when_the_fallback_is_on(tmp_path, monkeypatch):
+def test_an_unusual_mask_gets_baseline_b_when_the_fallback_is_on(tmp_path):
     from dataclasses import replace
 
     from studio.canonical.baseline_inflate import inflated_shadow
     from studio.canonical.ood import MaskShapeModel
 
-    cfg = ModelConfig(n=32, n_down=2, latent_kernel=3, base_channels=4, latent_channels=8)
-    path = save_checkpoint(tmp_path / "m.pt", build_model(cfg), cfg, meta={"pad": 1.3})
-    person = StandInPerson()
-    cam = Camera.look_at([3.0, 0.0, 2.0], [0, 0, 0.9], image_size=(160, 120), fov_deg=60)
-    mask = rasterize_silhouette(person.pose(2.0), person.faces, cam)
+    path = _tiny_checkpoint(tmp_path)
+    cam, mask = _view()
     lights = np.array([[3.0, 0.5, 2.5], [0.0, 3.0, 2.5]])
     assert ShadowPredictor(path, fallback="inflated").shape is None  # no m.ood.json: nothing to test shapes by
     plain = ShadowPredictor(path).predict(mask, cam, lights)
